@@ -1,0 +1,250 @@
+"""Every constant of larl, once.
+
+Table I of the LA-RL paper (``shared/paper/la-rl-paper.tex``) lives here with the paper's
+symbols in the comments. Constants the paper does not give are marked ``# [choice]`` with a
+one-line justification. All configs are frozen dataclasses; scenarios are looked up by name.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+# --- vehicle geometry shared by the simulators (highway-env's Vehicle defaults) -------------
+VEHICLE_LENGTH = 5.0  # [m]  also the paper's L (Table I)
+VEHICLE_WIDTH = 2.0  # [m]
+LANE_WIDTH = 4.0  # [m]  highway-env's StraightLane.DEFAULT_WIDTH
+
+# --- the three lateral actions (Section IV-B) -------------------------------------------------
+ACTION_LEFT, ACTION_KEEP, ACTION_RIGHT = 0, 1, 2
+ACTION_NAMES = ("left change", "lane keep", "right change")
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    """One traffic setting. Densities follow highway-env's ``vehicles_density``."""
+
+    name: str
+    lanes: int  # number of lanes [-]
+    vehicles_density: float  # highway-env spacing ratio (1 = default spacing) [-]
+    duration: float  # episode length [s]
+    vehicles_count: int = 50  # background vehicles spawned at reset [-]; highway-v0's default
+    simulation_frequency: int = 15  # simulator substeps per second [Hz]; highway-env's default
+    policy_frequency: int = 5  # decisions and controls per second [Hz]: Δt = 0.2 s
+    lane_width: float = LANE_WIDTH  # [m]
+    seed: int | None = None
+
+    def __post_init__(self) -> None:
+        checks = {
+            "lanes": self.lanes,
+            "vehicles_density": self.vehicles_density,
+            "duration": self.duration,
+            "simulation_frequency": self.simulation_frequency,
+            "policy_frequency": self.policy_frequency,
+            "lane_width": self.lane_width,
+        }
+        for key, value in checks.items():
+            if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+                raise ValueError(f"scenario {self.name!r}: {key} must be a positive number, got {value!r}")
+        if int(self.lanes) != self.lanes:
+            raise ValueError(f"scenario {self.name!r}: lanes must be an integer, got {self.lanes!r}")
+        if self.vehicles_count < 0:
+            raise ValueError(f"scenario {self.name!r}: vehicles_count must be >= 0, got {self.vehicles_count!r}")
+        if self.simulation_frequency % self.policy_frequency:
+            raise ValueError(
+                f"scenario {self.name!r}: simulation_frequency {self.simulation_frequency} must be a multiple "
+                f"of policy_frequency {self.policy_frequency}"
+            )
+
+    @property
+    def dt(self) -> float:
+        """Control step Δt [s]."""
+        return 1.0 / self.policy_frequency
+
+    @property
+    def steps(self) -> int:
+        """Number of control steps in one episode."""
+        return int(round(self.duration * self.policy_frequency))
+
+
+def _scenario(lanes: int, density: float, duration: float) -> ScenarioConfig:
+    return ScenarioConfig(name=f"lane-{lanes}-density-{density:.1f}", lanes=lanes, vehicles_density=density,
+                          duration=duration)
+
+
+# The paper's settings: three-lane low/medium/high (60 s) and the challenging ones (30 s).
+SCENARIOS: dict[str, ScenarioConfig] = {
+    s.name: s
+    for s in (
+        _scenario(3, 1.0, 60.0),
+        _scenario(3, 2.0, 60.0),
+        _scenario(3, 3.0, 60.0),
+        _scenario(4, 2.0, 30.0),
+        _scenario(5, 2.5, 30.0),
+        _scenario(5, 3.0, 30.0),
+    )
+}
+
+
+def get_scenario(name: str | ScenarioConfig, **overrides: object) -> ScenarioConfig:
+    """Look up a named scenario (or pass a config through), applying field overrides."""
+    if isinstance(name, ScenarioConfig):
+        scenario = name
+    elif name in SCENARIOS:
+        scenario = SCENARIOS[name]
+    else:
+        raise ValueError(f"unknown scenario {name!r}; known: {', '.join(SCENARIOS)}")
+    return replace(scenario, **overrides) if overrides else scenario
+
+
+def expected_vehicle_gap(density: float, lanes: int, speed: float = 22.5) -> float:
+    """Mean longitudinal spacing [m] between consecutive vehicles, all lanes together.
+
+    highway-env's ``Vehicle.create_random`` places each new vehicle
+    ``(1/density) · (12 + speed) · exp(−5/40 · lanes) · U(0.9, 1.1)`` ahead of the last one, with
+    ``speed ~ U(0.7, 0.8) × 30 m/s``; ``speed`` defaults to that range's mean.
+    """
+    return (12.0 + speed) / density * math.exp(-5.0 / 40.0 * lanes)
+
+
+# --- reward (Section IV-A, Table I) ----------------------------------------------------------
+@dataclass(frozen=True)
+class RewardConfig:
+    v_thre: float = 20.0  # v_thre: threshold velocity [m/s]
+    v_max: float = 30.0  # v_max: maximum velocity on the highway [m/s]
+    r_exp: float = 0.4  # r_exp: exploration reward for a legal lane change
+    c_pos: float = 5.0  # c_pos: overtake constant when N_a grows
+    c_neg: float = 0.5  # c_neg: overtake constant when N_a shrinks
+    r_c: float = -2.0  # r_c: collision reward
+    c_tl_lon: float = 0.2  # c_tl,lon: TTC/distance constant, target-lane leader
+    c_el_lon: float = 0.2  # c_el,lon: TTC/distance constant, ego-lane leader
+    c_nv_lat: float = 0.2  # c_nv,lat: TTC/distance constant, lateral neighbour
+    c_min_dis: float = 0.2  # c_min,dis: minimum-distance constant
+    # [choice] N_env counts the vehicles expected within ±perception_range of the ego.
+    perception_range: float = 100.0  # [m]
+    # [choice] floors keep 1/t and 1/d finite at contact; δ_scal clips what remains.
+    ttc_floor: float = 0.1  # [s]
+    distance_floor: float = 0.1  # [m]
+    # [choice] δ_scal(R) = clip(R / bound, -1, 1); bound = |r_c| + |R_speed(v=0)| = 2 + 2 = 4,
+    # the worst case of the bounded terms, so zero stays zero and ordering is kept within bounds.
+    scale_bound: float = 4.0
+    # highway-env's own reward for the "simple reward" ablation (highway-v0 defaults).
+    simple_collision_reward: float = -1.0
+    simple_right_lane_reward: float = 0.1
+    simple_high_speed_reward: float = 0.4
+    simple_speed_range: tuple[float, float] = (20.0, 30.0)  # [m/s]
+
+
+# --- planner (Section IV-C, Table I) ---------------------------------------------------------
+@dataclass(frozen=True)
+class PlannerConfig:
+    variant: str = "slack"  # "slack" (paper), "less-slack" (ablation), "hard" (no slack)
+    horizon: int = 10  # N: prediction horizon [steps]
+    dt: float = 0.2  # Δt: discrete time interval [s]
+    wheelbase: float = VEHICLE_LENGTH  # L: vehicle length in the bicycle model [m]
+    # [choice] "bicycle-cog": kinematic bicycle at the centre of mass with slip angle
+    # β = atan(tan δ / 2), the model highway-env integrates (and the SUMO adapter integrates);
+    # "bicycle-rear": the paper's Eq. (kinematic), rear-axle reference. tests/test_vehicle_model.py
+    # measures the mismatch; the CoG model predicts the plant exactly, so it is the default.
+    planning_model: str = "bicycle-cog"
+    # [choice] Euler sub-steps per Δt in the prediction: 3 = highway-env's 15 Hz / 5 Hz, so the
+    # planner's discrete model is the plant's own integration (one 0.2 s Euler step misses how the
+    # heading turns *during* the step: ~3.6·δ m of lateral motion at 30 m/s, which made the ego
+    # oscillate around the lane centre).
+    substeps: int = 3
+    q_u: tuple[float, float] = (0.05, 0.05)  # Q: weight on u = (a, δ)
+    p_du: tuple[float, float] = (0.2, 0.2)  # P: weight on Δu (jerk, steering rate)
+    r_x: tuple[float, float, float, float] = (0.0, 8.0, 0.1, 0.0)  # R: weight on x - x_ref, x = (x, y, v, ψ)
+    s_terminal_yaw: float = 5.0  # S: terminal cost on the yaw ψ_N
+    r_eps: tuple[float, float] = (10.0, 500.0)  # R_ε: quadratic slack weight (lon, lat)
+    # [choice] exact-penalty linear slack weight: the quadratic R_ε alone lets a little slack
+    # leak whenever a barrier is active; a linear term larger than the constraints' multipliers
+    # keeps ε = 0 whenever the hard problem is feasible (slack is used only when it must be).
+    r_eps_linear: tuple[float, float] = (1000.0, 1000.0)
+    less_slack_scale: float = 0.1  # [choice] "less-slack" multiplies both slack weights by this
+    gamma_lon: float = 0.8  # γ_h: longitudinal DCBF rate
+    gamma_lat: float = 0.8  # γ_l: lateral DCBF rate
+    # [choice] α: time headway in h_lon; 0.6 s covers a 0.2 s decision delay plus the distance
+    # lost when the leader brakes 1 m/s² harder than the ego can (25² × (1/10 − 1/12) ≈ 10 m at 25 m/s).
+    alpha: float = 0.6  # [s]
+    # [choice] r_lon: centre-to-centre standstill distance = vehicle length 5 m + 2 m margin.
+    r_lon: float = 7.0  # [m]
+    # [choice] r_lat: centre-to-centre lateral clearance = vehicle width 2 m + 0.5 m margin,
+    # which still lets the ego sit centred next to a vehicle in the adjacent lane (4 m apart).
+    r_lat: float = 2.5  # [m]
+    # [choice] r_roi: two 5-m vehicles overlap longitudinally below 5 m; 5 m more covers one
+    # control step at 25 m/s closing speed, so the lateral barrier switches on before overlap.
+    r_roi: float = 10.0  # [m]
+    v_min: float = 0.0  # speed limits [m/s]
+    v_max: float = 30.0
+    v_ref: float = 30.0  # reference speed [m/s]: the highway's speed limit
+    # [choice] yaw limit (part of X): 0.1 rad ≈ 3 m/s lateral speed at 30 m/s, a brisk but
+    # ordinary lane change; widened per solve to |ψ_0| when the ego already exceeds it.
+    yaw_max: float = 0.1  # [rad]
+    a_min: float = -6.0  # input limits [m/s²]; highway-env's IDM brakes at up to 6 m/s²
+    a_max: float = 3.0
+    steer_max: float = 0.05  # [rad]; v²δ/L ≈ 6 m/s² of lateral acceleration at 25 m/s
+    jerk_max: float = 10.0  # input-rate limits: |Δa| ≤ jerk_max·Δt [m/s³]
+    steer_rate_max: float = 0.25  # |Δδ| ≤ steer_rate_max·Δt [rad/s]: full lock to centre in 0.2 s
+    n_leaders: int = 2  # longitudinal barrier slots: ego-lane and target-lane leader
+    n_lateral: int = 4  # lateral barrier slots: nearest vehicles in adjacent lanes
+    lane_reached_tol: float = 0.3  # [m] a lane change ends when |y − y_target| is below this
+    # Fallback when the QP fails: brake in lane with a lateral PD law toward the lane centre.
+    fallback_accel: float = -6.0  # [m/s²]
+    fallback_kp: float = 0.02  # [rad/m] steering per metre of lateral error
+    fallback_kd: float = 0.3  # [rad/rad] steering per radian of heading error
+    # [choice] DAQP (dense active set; exact, history-independent) solves the condensed QP fastest
+    # here; "qpoases" and "osqp" stay selectable (make bench compares them).
+    solver: str = "daqp"
+    solver_eps: float = 1e-5  # OSQP absolute/relative tolerance
+    solver_max_iter: int = 4000  # OSQP iteration cap
+
+    def __post_init__(self) -> None:
+        if self.variant not in PLANNER_VARIANTS:
+            raise ValueError(f"unknown planner variant {self.variant!r}; known: {', '.join(PLANNER_VARIANTS)}")
+        if self.planning_model not in PLANNING_MODELS:
+            raise ValueError(f"unknown planning model {self.planning_model!r}; known: {', '.join(PLANNING_MODELS)}")
+
+    @property
+    def slack_weights(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """(quadratic, linear) slack weights after the variant's scaling."""
+        scale = self.less_slack_scale if self.variant == "less-slack" else 1.0
+        quad = tuple(w * scale for w in self.r_eps)
+        lin = tuple(w * scale for w in self.r_eps_linear)
+        return quad, lin  # type: ignore[return-value]
+
+
+PLANNER_VARIANTS = ("slack", "less-slack", "hard")
+PLANNING_MODELS = ("bicycle-cog", "bicycle-rear")
+REWARDS = ("larl", "simple")
+SIMULATORS = ("highway",)
+
+
+def get_planner_config(variant: str = "slack", **overrides: object) -> PlannerConfig:
+    """Planner config for a named variant."""
+    return PlannerConfig(variant=variant, **overrides)  # type: ignore[arg-type]
+
+
+# --- observation encoding --------------------------------------------------------------------
+@dataclass(frozen=True)
+class ObservationConfig:
+    max_vehicles: int = 16  # K: nearest surrounding vehicles encoded in the observation
+    prompt_range: float = 100.0  # [m] neighbours farther than this are "none" in the prompt
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Everything one LARL environment needs."""
+
+    scenario: ScenarioConfig
+    simulator: str = "highway"
+    reward: str = "larl"
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    reward_config: RewardConfig = field(default_factory=RewardConfig)
+    observation: ObservationConfig = field(default_factory=ObservationConfig)
+
+    def __post_init__(self) -> None:
+        if self.simulator not in SIMULATORS:
+            raise ValueError(f"unknown simulator {self.simulator!r}; known: {', '.join(SIMULATORS)}")
+        if self.reward not in REWARDS:
+            raise ValueError(f"unknown reward {self.reward!r}; known: {', '.join(REWARDS)}")

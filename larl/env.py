@@ -1,0 +1,114 @@
+"""Gymnasium environment: a lateral action → MPC-DCBF planner → one control step of a simulator.
+
+``gymnasium.make("larl/LARL-v0", scenario="lane-4-density-2.0", simulator="highway")``.
+Actions: ``Discrete(3)`` = 0 left change, 1 lane keep, 2 right change. Observation: the float64
+array encoding of the ``TrafficState`` (:func:`larl.state.encode`). Each step returns in
+``info`` what the metrics need (see :meth:`LARLEnv.step`); wall-clock timings of the last
+step (planner, QP solve, simulator) are in ``env.last_timing``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import gymnasium as gym
+import numpy as np
+
+from larl.config import EnvConfig, ObservationConfig, PlannerConfig, RewardConfig, get_planner_config, get_scenario
+from larl.planner.mpc_dcbf import MPCDCBFPlanner
+from larl.planner.reference import ReferenceTracker
+from larl.reward import larl_components, larl_reward, n_env, simple_components, simple_reward
+from larl.reward import longitudinal_gap_ttc
+from larl.sims import make_simulator
+from larl.state import TrafficState, encode, observation_size
+
+
+class LARLEnv(gym.Env):
+    metadata = {"render_modes": []}
+
+    def __init__(self, scenario: str = "lane-3-density-1.0", simulator: str = "highway", reward: str = "larl",
+                 planner: str | PlannerConfig = "slack", max_vehicles: int | None = None,
+                 reward_config: RewardConfig | None = None, **scenario_overrides: object) -> None:
+        super().__init__()
+        planner_config = planner if isinstance(planner, PlannerConfig) else get_planner_config(planner)
+        observation = ObservationConfig(**({} if max_vehicles is None else {"max_vehicles": max_vehicles}))
+        self.config = EnvConfig(scenario=get_scenario(scenario, **scenario_overrides), simulator=simulator,
+                                reward=reward, planner=planner_config, reward_config=reward_config or RewardConfig(),
+                                observation=observation)
+        scenario_config, cfg = self.config.scenario, self.config.planner
+        if not math.isclose(scenario_config.dt, cfg.dt):
+            raise ValueError(f"planner Δt {cfg.dt} s differs from the scenario's control step {scenario_config.dt} s")
+        self.sim = make_simulator(simulator, scenario_config, (cfg.a_min, cfg.a_max, cfg.steer_max))
+        self.planner = MPCDCBFPlanner(cfg)
+        self.tracker = ReferenceTracker(cfg)
+        self.n_env = n_env(scenario_config, self.config.reward_config)
+        self.action_space = gym.spaces.Discrete(3)
+        size = observation_size(observation.max_vehicles)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64)
+        self.state: TrafficState | None = None
+        self._steps = 0
+        self._prev_accel = 0.0
+        self.last_timing: dict[str, float] = {}  # wall times [s] of the last step; kept out of
+        # ``info`` so that info stays deterministic for a seed (gymnasium's env checker)
+
+    def _observe(self) -> np.ndarray:
+        return encode(self.state, self.config.observation.max_vehicles)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        sim_seed = int(seed) if seed is not None else int(self.np_random.integers(2**31 - 1))
+        self.state = self.sim.reset(seed=sim_seed)
+        self.tracker.reset(self.state)
+        self.planner.reset()
+        self._steps, self._prev_accel = 0, 0.0
+        return self._observe(), {"seed": sim_seed, "n_env": self.n_env}
+
+    def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
+        if self.state is None:
+            raise RuntimeError("call reset() before step()")
+        if not self.action_space.contains(action):
+            raise ValueError(f"invalid action {action!r}; expected 0 (left), 1 (keep) or 2 (right)")
+        action = int(action)
+        prev = self.state
+        ref = self.tracker.update(action, prev)
+        start = time.perf_counter()
+        plan = self.planner.plan(prev, ref)
+        planned = time.perf_counter()
+        result = self.sim.step(plan.control)
+        self.last_timing = {"planner": planned - start, "simulator": time.perf_counter() - planned,
+                            "solve": plan.diagnostics.solve_time}
+        self.state = dataclasses.replace(result.state, target_lane=self.tracker.target_lane)
+        self._steps += 1
+        on_road = not result.offroad
+        rc = self.config.reward_config
+        if self.config.reward == "larl":
+            rewards = larl_components(prev, action, self.state, result.collision, rc, self.n_env, self.config.planner.r_roi)
+            reward = larl_reward(rewards, on_road, rc)
+        else:
+            rewards = simple_components(self.state, result.collision, on_road, rc)
+            reward = simple_reward(rewards, rc)
+        ego, dt = self.state.ego, self.config.scenario.dt
+        leader = self.state.leader(self.state.lane_of(ego.y))
+        gap, ttc = longitudinal_gap_ttc(ego, leader) if leader is not None else (math.inf, math.inf)
+        diag = plan.diagnostics
+        info = {
+            "time": self.state.time, "x": ego.x, "y": ego.y, "speed": ego.speed, "vx": ego.vx,
+            "heading": ego.heading, "lane": self.state.lane_of(ego.y), "target_lane": self.tracker.target_lane,
+            "action": action, "acceleration": plan.control.acceleration, "steering": plan.control.steering,
+            "jerk": (plan.control.acceleration - self._prev_accel) / dt,
+            "leader_gap": gap, "ttc": ttc, "slack_lon": diag.slack_lon, "slack_lat": diag.slack_lat,
+            "planner_status": diag.status, "unsolvable": not diag.solved,
+            "illegal_action": ref.illegal, "started_change": ref.started_change,
+            "collision": result.collision, "offroad": result.offroad,
+            "control_clipped": bool(result.info.get("control_clipped", False)),
+            "rewards": rewards, "plan": diag.trajectory,
+        }
+        self._prev_accel = plan.control.acceleration
+        terminated = bool(result.collision)
+        truncated = self._steps >= self.config.scenario.steps
+        return self._observe(), float(reward), terminated, truncated, info
+
+    def close(self) -> None:
+        self.sim.close()

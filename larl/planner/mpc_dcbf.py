@@ -1,0 +1,345 @@
+"""Safety-critical planner: MPC with discrete control barrier functions and slack (Section IV-C).
+
+The QP (Eq. optimization), built once per planner with CasADi and solved every step:
+
+    min  Σ_k ‖u_k‖²_Q + ‖u_k − u_{k−1}‖²_P + ‖x_{k+1} − x_ref‖²_R  +  S ψ_N²  +  εᵀR_ε ε + ρᵀε
+    s.t. x_{k+1} = Ā_k x_k + B̄_k u_k + C̄_k                 (model linearised at the operating point)
+         h_lon(x_{k+1}) − (1 − γ_h) h_lon(x_k) ≥ −ε_lon       (leader in ego lane and target lane)
+         h_lat(x_{k+1}) − (1 − γ_l) h_lat(x_k) ≥ −ε_lat       (adjacent vehicles with |x − x_i| ≤ r_roi)
+         x ∈ X, u ∈ U, Δu ∈ U_d,  ε ≥ 0   (ε = 0 for the "hard" variant)
+
+with x = (x, y, v, ψ), u = (a, δ), h_lon = σ(x_i − x) − α v − r_lon and h_lat = σ(y − y_i) − r_lat.
+The barrier inequality is the paper's Δh + γh ≥ ε written with a non-negative relaxation
+ε := −ε_paper, so ε ≥ 0 is the amount by which safety is relaxed. The signs σ of the absolute
+values are fixed *outside* the solver from the current relative position (CasADi's ``fabs``
+inside a QP would silently linearise at the initial guess), so every barrier is linear.
+Obstacles move at constant velocity over the horizon. The states are eliminated (condensed
+QP, 2N + 2 variables) and DAQP, a dense active-set QP solver, solves it. The operating point of the
+linearisation is the previous solution shifted by one step (or a constant-speed roll-out).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from larl.config import PlannerConfig
+from larl.planner.reference import Reference
+from larl.state import Control, TrafficState, VehicleState
+from larl.vehicle_model import derivative
+
+NX, NU = 4, 2  # state (x, y, v, ψ), input (a, δ)
+
+
+@dataclass(frozen=True)
+class QPLayout:
+    """Offsets of the decision vector z = [U_0..U_{N−1}, ε] and of the parameter vector p.
+
+    The QP is *condensed*: the states X_1..X_N are eliminated through the linearised dynamics,
+    leaving 2N + 2 decision variables (a small dense QP that an active-set solver handles fast).
+    """
+
+    horizon: int
+    n_leaders: int
+    n_lateral: int
+
+    @property
+    def n_z(self) -> int:
+        return NU * self.horizon + 2
+
+    def u_index(self, k: int) -> slice:  # k = 0..N−1
+        return slice(NU * k, NU * (k + 1))
+
+    @property
+    def eps_index(self) -> slice:
+        return slice(self.n_z - 2, self.n_z)
+
+    # parameter vector: x0, u_prev, operating points, reference, leaders, lateral vehicles
+    @property
+    def p_sizes(self) -> dict[str, int]:
+        n = self.horizon
+        return {"x0": NX, "u_prev": NU, "x_bar": NX * n, "u_bar": NU * n, "ref": 2,
+                "leaders": self.n_leaders * (n + 3), "lateral": self.n_lateral * (2 * n + 2)}
+
+    @property
+    def n_p(self) -> int:
+        return sum(self.p_sizes.values())
+
+
+@dataclass
+class PlanDiagnostics:
+    status: str  # solver's return status, or "fallback: ..." when the fallback was applied
+    solved: bool
+    slack_lon: float  # ε_lon ≥ 0 [m]
+    slack_lat: float  # ε_lat ≥ 0 [m]
+    solve_time: float  # wall time of the QP call [s]
+    cost: float
+    n_leaders: int  # active longitudinal barriers
+    n_lateral: int  # active lateral barriers
+    trajectory: np.ndarray = field(repr=False)  # (N+1, 4) planned (x, y, v, ψ)
+
+
+@dataclass
+class Plan:
+    control: Control
+    diagnostics: PlanDiagnostics
+
+
+def _linearised_step(model: str, wheelbase: float, dt: float, substeps: int):
+    """CasADi function (x̄, ū) → (Ā, B̄, C̄): the Euler-discretised step x⁺ = F(x, u) over Δt
+    (``substeps`` Euler sub-steps, u held), linearised at (x̄, ū): x⁺ ≈ Ā x + B̄ u + C̄."""
+    xs, us = ca.SX.sym("x", NX), ca.SX.sym("u", NU)
+    x_next = xs
+    for _ in range(substeps):
+        x_next = x_next + dt / substeps * ca.vertcat(*derivative(model, x_next, us, wheelbase, lib=ca))
+    a_bar, b_bar = ca.jacobian(x_next, xs), ca.jacobian(x_next, us)
+    c_bar = x_next - a_bar @ xs - b_bar @ us
+    return ca.Function("linearise", [xs, us], [a_bar, b_bar, c_bar])
+
+
+def build_qp(config: PlannerConfig):
+    """Symbolic condensed QP.
+
+    Returns (z, p, f, g, lbg, ubg, lbz, ubz, states, layout): ``states`` is the (N+1)×4 SX
+    matrix of the predicted states as functions of (z, p); bounds are numpy arrays.
+    """
+    n = config.horizon
+    layout = QPLayout(n, config.n_leaders, config.n_lateral)
+    z, p = ca.SX.sym("z", layout.n_z), ca.SX.sym("p", layout.n_p)
+    parts, offset = {}, 0
+    for name, size in layout.p_sizes.items():
+        parts[name] = p[offset:offset + size]
+        offset += size
+    linearise = _linearised_step(config.planning_model, config.wheelbase, config.dt, config.substeps)
+    q_u, p_du, r_x = (ca.diag(ca.DM(w)) for w in (config.q_u, config.p_du, config.r_x))
+    (rq_lon, rq_lat), (rl_lon, rl_lat) = config.slack_weights
+    rate = [config.jerk_max * config.dt, config.steer_rate_max * config.dt]
+
+    u_prev = parts["u_prev"]
+    x_ref = ca.vertcat(0, parts["ref"][0], parts["ref"][1], 0)
+    eps = z[layout.eps_index]
+    cost = rq_lon * eps[0] ** 2 + rq_lat * eps[1] ** 2 + rl_lon * eps[0] + rl_lat * eps[1]
+    g, lbg, ubg = [], [], []
+    xs = [parts["x0"]]
+    for k in range(n):
+        u = z[layout.u_index(k)]
+        a_bar, b_bar, c_bar = linearise(parts["x_bar"][NX * k:NX * (k + 1)], parts["u_bar"][NU * k:NU * (k + 1)])
+        x_next = a_bar @ xs[-1] + b_bar @ u + c_bar
+        du = u - u_prev
+        g += [du, x_next[2], x_next[3]]  # input rate, speed limits, yaw limits (per-call bounds)
+        lbg += [-rate[0], -rate[1], config.v_min, -config.yaw_max]
+        ubg += [rate[0], rate[1], config.v_max, config.yaw_max]
+        err = ca.vertcat(0, x_next[1:] - x_ref[1:])  # R_x has no weight on x
+        cost += ca.bilin(q_u, u, u) + ca.bilin(p_du, du, du) + ca.bilin(r_x, err, err)
+        xs.append(x_next)
+        u_prev = u
+    cost += config.s_terminal_yaw * xs[-1][3] ** 2
+
+    # longitudinal barriers: slot j = (active, sign, x_i,0..N)
+    leaders = parts["leaders"]
+    for j in range(config.n_leaders):
+        base = j * (n + 3)
+        active, sign = leaders[base], leaders[base + 1]
+        h = [sign * (leaders[base + 2 + k] - xs[k][0]) - config.alpha * xs[k][2] - config.r_lon for k in range(n + 1)]
+        for k in range(n):
+            g.append(active * (h[k + 1] - (1 - config.gamma_lon) * h[k]) + eps[0])
+            lbg.append(0.0)
+            ubg.append(math.inf)
+    # lateral barriers: slot j = (sign, y_i,0..N, mask_0..N−1); the mask encodes the ROI test
+    lateral = parts["lateral"]
+    for j in range(config.n_lateral):
+        base = j * (2 * n + 2)
+        sign = lateral[base]
+        h = [sign * (xs[k][1] - lateral[base + 1 + k]) - config.r_lat for k in range(n + 1)]
+        for k in range(n):
+            g.append(lateral[base + n + 2 + k] * (h[k + 1] - (1 - config.gamma_lat) * h[k]) + eps[1])
+            lbg.append(0.0)
+            ubg.append(math.inf)
+
+    lbz, ubz = np.empty(layout.n_z), np.empty(layout.n_z)
+    for k in range(n):
+        lbz[layout.u_index(k)] = (config.a_min, -config.steer_max)
+        ubz[layout.u_index(k)] = (config.a_max, config.steer_max)
+    lbz[layout.eps_index] = 0.0
+    ubz[layout.eps_index] = 0.0 if config.variant == "hard" else np.inf
+    states = ca.horzcat(*xs).T
+    return z, p, cost, ca.vertcat(*g), np.array(lbg), np.array(ubg), lbz, ubz, states, layout
+
+
+# ---------------------------------------------------------------- obstacle selection
+def lateral_candidates(state: TrafficState, config: PlannerConfig) -> list[VehicleState]:
+    """Vehicles beside the ego (adjacent lanes, clear lateral side) that may enter the ROI."""
+    ego, reach = state.ego, config.r_roi + config.horizon * config.dt * (config.v_max - config.v_min)
+    near = [v for v in state.others
+            if 1.0 <= abs(v.y - ego.y) <= 1.5 * state.lane_width and abs(v.x - ego.x) <= reach]
+    return sorted(near, key=lambda v: (abs(v.x - ego.x), v.id))[:config.n_lateral]
+
+
+def _solver_options(config: PlannerConfig) -> dict:
+    """Options for the QP solver named in the config (DAQP default; qpOASES, OSQP selectable)."""
+    if config.solver == "daqp":
+        return {}
+    if config.solver == "qpoases":
+        return {"printLevel": "none", "sparse": True}
+    if config.solver == "osqp":
+        eps = config.solver_eps
+        return {"warm_start_primal": True, "warm_start_dual": True,
+                "osqp": {"eps_abs": eps, "eps_rel": eps, "max_iter": config.solver_max_iter, "polish": True,
+                         "verbose": False}}
+    raise ValueError(f"unsupported QP solver {config.solver!r}; use 'daqp', 'qpoases' or 'osqp'")
+
+
+# DAQP's exit flags (its C API), reported as text in the diagnostics
+_DAQP_STATUS = {1: "optimal", 2: "soft optimal", -1: "infeasible", -2: "cycling", -3: "unbounded",
+                -4: "iteration limit", -5: "nonconvex", -6: "overdetermined initial working set"}
+
+
+@contextlib.contextmanager
+def _quiet_stdout():
+    """Silence C-level stdout (file descriptor 1) inside the block."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as devnull:
+            os.dup2(devnull.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+class MPCDCBFPlanner:
+    """Turns (state, reference) into a ``Control`` by solving the MPC-DCBF QP each step."""
+
+    def __init__(self, config: PlannerConfig | None = None) -> None:
+        self.config = config or PlannerConfig()
+        z, p, f, g, self._lbg, self._ubg, self._lbz, self._ubz, states, self.layout = build_qp(self.config)
+        self._problem = {"x": z, "p": p, "f": f, "g": g}
+        self._rollout = ca.Function("rollout", [z, p], [states])
+        self._yaw_rows = np.arange(self.config.horizon) * 4 + 3  # rows of g: Δa, Δδ, v, ψ per step
+        with _quiet_stdout():  # qpOASES (selectable) prints a licence banner on construction and first call
+            self._solver = ca.qpsol("mpc_dcbf", self.config.solver, self._problem,
+                                    {"error_on_fail": False, **_solver_options(self.config)})
+            self._solver(p=np.zeros(self.layout.n_p), lbx=self._lbz, ubx=self._ubz, lbg=self._lbg, ubg=self._ubg)
+        self.reset()
+
+    def reset(self) -> None:
+        """Start an episode: no warm start, zero previous control."""
+        self._z: np.ndarray | None = None
+        self._x_plan: np.ndarray | None = None
+        self._lam_g: np.ndarray | None = None
+        self.u_prev = np.zeros(NU)
+
+    def _shifted(self, z: np.ndarray) -> np.ndarray:
+        """The previous inputs moved one step forward in time (last input repeated)."""
+        us = z[:NU * self.config.horizon].reshape(-1, NU)
+        return np.concatenate([us[1:].ravel(), us[-1], z[self.layout.eps_index]])
+
+    def _operating_point(self, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(x̄_k, ū_k), k = 0..N−1: the shifted previous plan, or a constant-speed roll-out."""
+        n, dt = self.config.horizon, self.config.dt
+        if self._z is not None:
+            return np.vstack([x0, self._x_plan[2:]]), self._z[:NU * n].reshape(n, NU)
+        steps = np.arange(n)[:, None] * dt
+        x_bar = np.hstack([x0[0] + x0[2] * math.cos(x0[3]) * steps, np.full((n, 1), x0[1]),
+                           np.full((n, 1), x0[2]), np.full((n, 1), x0[3])])
+        return x_bar, np.zeros((n, NU))
+
+    def parameters(self, state: TrafficState, ref: Reference) -> tuple[np.ndarray, int, int]:
+        """Parameter vector p for ``state``; also returns the counts of active barriers."""
+        cfg, n, dt = self.config, self.config.horizon, self.config.dt
+        ego = state.ego
+        x0 = np.array([ego.x, ego.y, ego.speed, ego.heading])
+        x_bar, u_bar = self._operating_point(x0)
+        times = np.arange(n + 1) * dt
+        ego_x_pred = np.concatenate([[ego.x], x_bar[1:, 0], [x_bar[-1, 0] + x_bar[-1, 2] * dt]])
+
+        lanes = [ego.lane] + ([ref.target_lane] if ref.target_lane != ego.lane else [])
+        leaders = np.zeros(cfg.n_leaders * (n + 3))
+        n_leaders = 0
+        for lane in lanes[:cfg.n_leaders]:
+            leader = state.leader(lane)
+            if leader is None:
+                continue
+            base = n_leaders * (n + 3)
+            leaders[base:base + 2] = (1.0, 1.0)  # active; leader is ahead so |x − x_i| = x_i − x
+            leaders[base + 2:base + n + 3] = leader.x + leader.vx * times
+            n_leaders += 1
+
+        lateral = np.zeros(cfg.n_lateral * (2 * n + 2))
+        n_lateral = 0
+        for j, other in enumerate(lateral_candidates(state, cfg)):
+            base = j * (2 * n + 2)
+            xi = other.x + other.vx * times
+            mask = (np.abs(ego_x_pred - xi) <= cfg.r_roi)[:n]
+            lateral[base] = 1.0 if ego.y >= other.y else -1.0
+            lateral[base + 1:base + n + 2] = other.y + other.vy * times
+            lateral[base + n + 2:base + 2 * n + 2] = mask
+            n_lateral += int(mask.any())
+        p = np.concatenate([x0, self.u_prev, x_bar.ravel(), u_bar.ravel(), [ref.y_ref, ref.v_ref], leaders, lateral])
+        return p, n_leaders, n_lateral
+
+    # ------------------------------------------------------------ solve
+    def plan(self, state: TrafficState, ref: Reference) -> Plan:
+        """Solve the QP for ``state`` and return the first control with diagnostics."""
+        p, n_leaders, n_lateral = self.parameters(state, ref)
+        x0 = p[:NX]
+        z0 = self._z if self._z is not None else np.zeros(self.layout.n_z)
+        yaw_bound = max(self.config.yaw_max, abs(self.committed_yaw(x0[2], x0[3], self.u_prev[1])))
+        lbg, ubg = self._lbg.copy(), self._ubg.copy()
+        lbg[self._yaw_rows], ubg[self._yaw_rows] = -yaw_bound, yaw_bound
+        args = {"p": p, "x0": z0, "lbx": self._lbz, "ubx": self._ubz, "lbg": lbg, "ubg": ubg}
+        if self._lam_g is not None:
+            args["lam_g0"] = self._lam_g
+        start = time.perf_counter()
+        sol = self._solver(**args)
+        solve_time = time.perf_counter() - start
+        stats = self._solver.stats()
+        raw_status = stats.get("return_status", "unknown")
+        status = _DAQP_STATUS.get(raw_status, str(raw_status)) if self.config.solver == "daqp" else str(raw_status)
+        z = np.asarray(sol["x"]).ravel()
+        solved = bool(stats.get("success", False)) and np.all(np.isfinite(z))
+        if not solved:
+            self._z, self._lam_g = None, None
+            control = self.fallback(state)
+            self.u_prev = np.array([control.acceleration, control.steering])
+            trajectory = np.tile(x0, (self.config.horizon + 1, 1))
+            return Plan(control, PlanDiagnostics(f"fallback: {status}", False, 0.0, 0.0, solve_time, math.nan,
+                                                 n_leaders, n_lateral, trajectory))
+        self._z, self._lam_g = self._shifted(z), np.asarray(sol["lam_g"]).ravel()
+        u0 = z[self.layout.u_index(0)]
+        self.u_prev = u0.copy()
+        eps = np.maximum(z[self.layout.eps_index], 0.0)
+        trajectory = np.asarray(self._rollout(z, p))
+        self._x_plan = trajectory
+        diagnostics = PlanDiagnostics(status, True, float(eps[0]), float(eps[1]), solve_time,
+                                      float(sol["f"]), n_leaders, n_lateral, trajectory)
+        return Plan(Control(float(u0[0]), float(u0[1])), diagnostics)
+
+    def committed_yaw(self, speed: float, yaw: float, steering: float) -> float:
+        """Yaw [rad] reached if the steering returns to zero as fast as the rate limit allows.
+
+        The yaw limit is widened to this value so that it never contradicts the steering rate
+        limit (the linearisation can leave the ego slightly past the limit with steering on).
+        """
+        cfg = self.config
+        step = cfg.steer_rate_max * cfg.dt
+        while steering * yaw >= 0 and steering != 0.0:  # steering still turns the ego further out
+            steering -= math.copysign(min(step, abs(steering)), steering)  # the next control's ramp
+            yaw += speed * math.sin(math.atan(math.tan(steering) / 2.0)) / (cfg.wheelbase / 2.0) * cfg.dt
+        return yaw
+
+    def fallback(self, state: TrafficState) -> Control:
+        """Brake in lane: strong deceleration, PD steering toward the current lane centre."""
+        cfg, ego = self.config, state.ego
+        lateral_error = ego.y - state.lane_center(state.lane_of(ego.y))
+        steering = -cfg.fallback_kp * lateral_error - cfg.fallback_kd * ego.heading
+        accel = max(cfg.fallback_accel, -ego.speed / cfg.dt)  # do not reverse
+        return Control(accel, float(np.clip(steering, -cfg.steer_max, cfg.steer_max)))

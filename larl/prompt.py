@@ -1,0 +1,89 @@
+"""The structured prompt of Section IV-B, built deterministically from a ``TrafficState``.
+
+The prompt is the model's chat template around one user message made of five parts: Task
+Definition, Traffic Preference, Decision Cautions, Available Actions (constant) and Current
+Scenario (changes every step). It is split as ``prefix + suffix``: the prefix (system turn and
+the four constant parts) is the same for every decision, so its key/value cache can be
+computed once; the suffix is the scenario text plus the template's closing tokens. Numbers
+are whole metres and m/s, because each digit is a token.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from larl.config import ACTION_NAMES, ObservationConfig
+from larl.state import TrafficState, VehicleState
+
+SYSTEM = "You are the decision module of an autonomous ego vehicle on a multi-lane highway."
+TASK_DEFINITION = (
+    "Task Definition: every 0.2 s choose the ego's next lateral action; a safety planner turns it into "
+    "acceleration and steering."
+)
+TRAFFIC_PREFERENCE = (
+    "Traffic Preference: drive close to 30 m/s, overtake slower vehicles, and change lanes when an adjacent "
+    "lane offers more space or speed."
+)
+DECISION_CAUTIONS = (
+    "Decision Cautions: do not change into a lane with a vehicle alongside or a close slower front vehicle; "
+    "avoid needless lane changes; lanes are numbered from 0 (leftmost); gaps are bumper to bumper."
+)
+AVAILABLE_ACTIONS = "Available Actions: " + ", ".join(f"{i} = {name}" for i, name in enumerate(ACTION_NAMES)) + "."
+SCENARIO_HEADER = "Current Scenario:\n"
+_SENTINEL = "\x00SCENARIO\x00"
+
+
+def constant_text() -> str:
+    """The user message up to the scenario: the four constant parts and the scenario header."""
+    return "\n".join((TASK_DEFINITION, TRAFFIC_PREFERENCE, DECISION_CAUTIONS, AVAILABLE_ACTIONS, SCENARIO_HEADER))
+
+
+def _gap(ego: VehicleState, other: VehicleState) -> int:
+    return round(abs(other.x - ego.x) - 0.5 * (other.length + ego.length))
+
+
+def _lane_line(state: TrafficState, lane: int, label: str, config: ObservationConfig) -> str:
+    if not 0 <= lane < state.lanes:
+        return f"{label}: does not exist"
+    ego, parts = state.ego, []
+    for word, vehicle in (("front", state.leader(lane)), ("rear", state.follower(lane))):
+        if vehicle is None or abs(vehicle.x - ego.x) > config.prompt_range:
+            parts.append(f"{word} none")
+        else:
+            parts.append(f"{word} {_gap(ego, vehicle)} m {round(vehicle.vx)} m/s")
+    return f"{label}: " + ", ".join(parts)
+
+
+def scenario_text(state: TrafficState, config: ObservationConfig | None = None) -> str:
+    """Current Scenario: the ego's lane and speed, then leader/follower per lane (ego, left, right)."""
+    config = config or ObservationConfig()
+    lane = state.lane_of(state.ego.y)
+    lines = [f"ego: lane {lane} of {state.lanes}, {round(state.ego.vx)} m/s"]
+    if state.target_lane != lane:
+        lines[0] += f", changing to lane {state.target_lane}"
+    lines.append(_lane_line(state, lane, "same lane", config))
+    lines.append(_lane_line(state, lane - 1, "left lane", config))
+    lines.append(_lane_line(state, lane + 1, "right lane", config))
+    return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class PromptTemplate:
+    """The chat template split around the scenario text (computed once per tokenizer)."""
+
+    prefix: str  # constant: everything before the scenario text
+    closing: str  # constant: the template's tokens after the user message
+
+    @classmethod
+    def from_tokenizer(cls, tokenizer) -> PromptTemplate:
+        messages = [{"role": "system", "content": SYSTEM}, {"role": "user", "content": constant_text() + _SENTINEL}]
+        text = tokenizer.apply_chat_template(messages, tokenize=False, add_generation_prompt=True)
+        prefix, closing = text.split(_SENTINEL)
+        return cls(prefix, closing)
+
+    def suffix(self, state: TrafficState, config: ObservationConfig | None = None) -> str:
+        """The per-decision part: scenario text and the closing template tokens."""
+        return scenario_text(state, config) + self.closing
+
+    def full(self, state: TrafficState, config: ObservationConfig | None = None) -> str:
+        return self.prefix + self.suffix(state, config)

@@ -1,0 +1,131 @@
+"""The LA-RL reward (Section IV-A) and highway-env's default reward for the ablation.
+
+    R = δ_scal(R_efficiency + R_safety) · δ_road
+    R_efficiency = R_speed + R_exploration + R_overtake
+    R_safety     = R_collision + R_lon.ttc + R_lat.ttc + R_distance
+
+Definitions fixed here where the paper leaves them open (each marked in config.py):
+
+- speed v_e,t is the ego's velocity along the road, vx [m/s];
+- "leader" of a lane: nearest vehicle ahead whose centre is in that lane; the target-lane
+  terms apply only while a lane change is under way (target lane ≠ ego lane);
+- longitudinal gap d = x_i − x_e − (l_i + l_e)/2 [m] (bumper to bumper), TTC t = d / (v_e − v_i)
+  while closing, else the term is 0;
+- lateral neighbour "nv": nearest vehicle in an adjacent lane within the region of interest
+  |x − x_i| ≤ r_roi (the planner's), lateral gap d = |y − y_i| − (w_i + w_e)/2, TTC from the
+  lateral closing speed;
+- d_min: smallest centre-to-centre distance to any vehicle [m];
+- t and d are floored at ttc_floor / distance_floor so the terms stay finite at contact;
+- N_a,t: vehicles behind the ego (x_i < x_e); N_env: vehicles the scenario's density puts
+  within ±perception_range of the ego (via highway-env's spacing formula);
+- δ_scal(R) = clip(R / scale_bound, −1, 1).
+"""
+
+from __future__ import annotations
+
+import math
+
+from larl.config import ACTION_KEEP, RewardConfig, ScenarioConfig, expected_vehicle_gap
+from larl.planner.reference import is_legal
+from larl.state import TrafficState, VehicleState
+
+LARL_COMPONENTS = ("speed", "exploration", "overtake", "collision", "lon_ttc", "lat_ttc", "distance")
+
+
+def n_env(scenario: ScenarioConfig, config: RewardConfig) -> float:
+    """N_env: vehicles expected within ±perception_range of the ego at the scenario's density."""
+    window = 2.0 * config.perception_range
+    return max(1.0, min(float(scenario.vehicles_count), window / expected_vehicle_gap(scenario.vehicles_density,
+                                                                                      scenario.lanes)))
+
+
+def vehicles_behind(state: TrafficState) -> int:
+    """N_a: number of vehicles the ego is ahead of."""
+    return sum(1 for v in state.others if v.x < state.ego.x)
+
+
+def longitudinal_gap_ttc(ego: VehicleState, leader: VehicleState) -> tuple[float, float]:
+    """(bumper gap [m], TTC [s]; inf when not closing) between ``ego`` and a ``leader`` ahead."""
+    gap = leader.x - ego.x - 0.5 * (leader.length + ego.length)
+    closing = ego.vx - leader.vx
+    return gap, (max(gap, 0.0) / closing if closing > 0 else math.inf)
+
+
+def _lateral_neighbour(state: TrafficState, r_roi: float) -> tuple[float, float] | None:
+    """(lateral gap [m], lateral TTC [s]) to the nearest adjacent-lane vehicle within the ROI."""
+    ego, best = state.ego, None
+    for v in state.others:
+        lane_offset = abs(state.lane_of(v.y) - state.lane_of(ego.y))
+        if lane_offset != 1 or abs(v.x - ego.x) > r_roi:
+            continue
+        gap = abs(v.y - ego.y) - 0.5 * (v.width + ego.width)
+        closing = (v.vy - ego.vy) * (1.0 if ego.y > v.y else -1.0)  # > 0 when approaching
+        ttc = max(gap, 0.0) / closing if closing > 0 else math.inf
+        if best is None or gap < best[0]:
+            best = (gap, ttc)
+    return best
+
+
+def larl_components(prev: TrafficState, action: int, state: TrafficState, collision: bool,
+                    config: RewardConfig, n_env_value: float, r_roi: float) -> dict[str, float]:
+    """The named LA-RL reward components for the transition ``prev --action--> state``."""
+    ego = state.ego
+    speed = (ego.vx - config.v_thre) / abs(config.v_max - config.v_thre)
+    legal_change = action != ACTION_KEEP and is_legal(action, prev.ego.lane, prev.lanes)
+    exploration = config.r_exp if legal_change else 0.0
+    delta_ahead = vehicles_behind(state) - vehicles_behind(prev)
+    c_o = config.c_pos if delta_ahead > 0 else config.c_neg
+    overtake = c_o * delta_ahead / n_env_value
+
+    def inverse(value: float, floor: float) -> float:
+        return 1.0 / max(value, floor) if math.isfinite(value) else 0.0
+
+    lon_ttc = distance = 0.0
+    lanes = [(state.lane_of(ego.y), config.c_el_lon)]
+    if state.target_lane != lanes[0][0]:
+        lanes.append((state.target_lane, config.c_tl_lon))
+    for lane, c in lanes:
+        leader = state.leader(lane)
+        if leader is not None:
+            gap, ttc = longitudinal_gap_ttc(ego, leader)
+            lon_ttc -= c * inverse(ttc, config.ttc_floor)
+            distance -= c * inverse(gap, config.distance_floor)
+    lat_ttc = 0.0
+    neighbour = _lateral_neighbour(state, r_roi)
+    if neighbour is not None:
+        lat_gap, lat_t = neighbour
+        lat_ttc = -config.c_nv_lat * inverse(lat_t, config.ttc_floor)
+        distance -= config.c_nv_lat * inverse(lat_gap, config.distance_floor)
+    if state.others:
+        d_min = min(math.hypot(v.x - ego.x, v.y - ego.y) for v in state.others)
+        distance -= config.c_min_dis * inverse(d_min, config.distance_floor)
+    return {"speed": speed, "exploration": exploration, "overtake": overtake,
+            "collision": config.r_c if collision else 0.0, "lon_ttc": lon_ttc, "lat_ttc": lat_ttc,
+            "distance": distance}
+
+
+def larl_reward(components: dict[str, float], on_road: bool, config: RewardConfig) -> float:
+    """R = δ_scal(Σ components) · δ_road."""
+    total = sum(components[name] for name in LARL_COMPONENTS)
+    return min(max(total / config.scale_bound, -1.0), 1.0) * (1.0 if on_road else 0.0)
+
+
+def simple_components(state: TrafficState, collision: bool, on_road: bool, config: RewardConfig) -> dict[str, float]:
+    """highway-env's ``HighwayEnv._rewards`` computed from a ``TrafficState``."""
+    ego = state.ego
+    forward_speed = ego.speed * math.cos(ego.heading)
+    low, high = config.simple_speed_range
+    return {"collision_reward": float(collision),
+            "right_lane_reward": ego.lane / max(state.lanes - 1, 1),
+            "high_speed_reward": min(max((forward_speed - low) / (high - low), 0.0), 1.0),
+            "on_road_reward": float(on_road)}
+
+
+def simple_reward(components: dict[str, float], config: RewardConfig) -> float:
+    """highway-env's normalised default reward (``normalize_reward=True``)."""
+    total = (config.simple_collision_reward * components["collision_reward"]
+             + config.simple_right_lane_reward * components["right_lane_reward"]
+             + config.simple_high_speed_reward * components["high_speed_reward"])
+    low = config.simple_collision_reward
+    high = config.simple_high_speed_reward + config.simple_right_lane_reward
+    return (total - low) / (high - low) * components["on_road_reward"]

@@ -1,0 +1,110 @@
+"""highway-env backend: ``highway-v0`` with the ego driven by physical ``Control`` inputs.
+
+highway-env already uses larl's conventions (x along the road, y to the right, lane 0 leftmost,
+heading toward +y), so the border conversion is only the velocity: highway-env reports
+``speed · (cos ψ, sin ψ)`` while its vehicles actually move along ``ψ + β`` with the slip angle
+β = atan(tan δ / 2); larl states carry the true centre velocity.
+
+The ego uses highway-env's ``ContinuousAction`` with its ranges set to the planner's physical
+limits; a ``Control`` is mapped to [-1, 1] by the exact inverse of highway-env's ``lmap``, so the
+acceleration [m/s²] and steering [rad] reach the vehicle unchanged (tests check to 1e-12).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from larl.config import ScenarioConfig
+from larl.state import Control, StepResult, TrafficState, VehicleState
+
+
+def _normalise(value: float, low: float, high: float) -> float:
+    """Inverse of highway-env's ``lmap(u, [-1, 1], [low, high])``."""
+    return 2.0 * (value - low) / (high - low) - 1.0
+
+
+class HighwaySimulator:
+    """One highway-env episode at a time; see the module docstring for conventions."""
+
+    def __init__(self, scenario: ScenarioConfig, control_limits: tuple[float, float, float]) -> None:
+        from highway_env.envs.highway_env import HighwayEnv
+
+        from highway_env.road.lane import StraightLane
+
+        if scenario.lane_width != StraightLane.DEFAULT_WIDTH:
+            raise ValueError(f"highway-env lanes are {StraightLane.DEFAULT_WIDTH} m wide; "
+                             f"scenario asks for {scenario.lane_width} m")
+        self.scenario = scenario
+        a_min, a_max, steer_max = control_limits
+        if not (a_min < 0 < a_max and steer_max > 0):
+            raise ValueError(f"control limits {control_limits} must satisfy a_min < 0 < a_max, steer_max > 0")
+        self.accel_range = (float(a_min), float(a_max))
+        self.steer_range = (-float(steer_max), float(steer_max))
+        self.env = HighwayEnv(config={
+            "lanes_count": scenario.lanes,
+            "vehicles_count": scenario.vehicles_count,
+            "vehicles_density": scenario.vehicles_density,
+            "duration": scenario.duration,
+            "simulation_frequency": scenario.simulation_frequency,
+            "policy_frequency": scenario.policy_frequency,
+            "action": {"type": "ContinuousAction", "acceleration_range": self.accel_range,
+                       "steering_range": self.steer_range, "longitudinal": True, "lateral": True,
+                       "dynamical": False, "clip": True},
+            "observation": {"type": "Kinematics", "vehicles_count": 1},
+            "offroad_terminal": False,
+        })
+        self._ids: dict[int, int] = {}
+
+    # ------------------------------------------------------------------ protocol
+    def reset(self, seed: int | None = None) -> TrafficState:
+        self.env.reset(seed=self.scenario.seed if seed is None else seed)
+        road = self.env.unwrapped.road
+        self._ids = {id(v): i for i, v in enumerate(road.vehicles)}
+        return self.state()
+
+    def step(self, control: Control) -> StepResult:
+        acceleration, steering = float(control.acceleration), float(control.steering)
+        if not (math.isfinite(acceleration) and math.isfinite(steering)):
+            raise ValueError(f"non-finite control {control}")
+        clipped_a = min(max(acceleration, self.accel_range[0]), self.accel_range[1])
+        clipped_s = min(max(steering, self.steer_range[0]), self.steer_range[1])
+        action = np.array([_normalise(clipped_a, *self.accel_range), _normalise(clipped_s, *self.steer_range)])
+        # AbstractEnv.step() = time update + _simulate() + observation/reward/termination; larl
+        # computes its own state and reward, so only the first two run (the Kinematics
+        # observation alone costs ~10 ms per step through pandas).
+        env = self.env.unwrapped
+        env.time += 1.0 / env.config["policy_frequency"]
+        env._simulate(action)
+        ego = env.vehicle
+        return StepResult(
+            state=self.state(),
+            collision=bool(ego.crashed),
+            offroad=not bool(ego.on_road),
+            info={"control_clipped": (clipped_a, clipped_s) != (acceleration, steering)},
+        )
+
+    def close(self) -> None:
+        self.env.close()
+
+    # ------------------------------------------------------------------ conversion
+    def _vehicle_state(self, vehicle) -> VehicleState:
+        steering = float(getattr(vehicle, "action", {}).get("steering", 0.0))
+        direction = vehicle.heading + math.atan(0.5 * math.tan(steering))
+        if id(vehicle) not in self._ids:
+            self._ids[id(vehicle)] = len(self._ids)
+        return VehicleState(
+            x=float(vehicle.position[0]), y=float(vehicle.position[1]),
+            vx=float(vehicle.speed * math.cos(direction)), vy=float(vehicle.speed * math.sin(direction)),
+            heading=float(vehicle.heading), lane=int(vehicle.lane_index[2]),
+            length=float(vehicle.LENGTH), width=float(vehicle.WIDTH), id=self._ids[id(vehicle)],
+        )
+
+    def state(self) -> TrafficState:
+        """The current scene as a ``TrafficState`` (target lane = the ego's lane)."""
+        env = self.env.unwrapped
+        ego = self._vehicle_state(env.vehicle)
+        others = tuple(self._vehicle_state(v) for v in env.road.vehicles if v is not env.vehicle)
+        return TrafficState(ego=ego, others=others, lanes=self.scenario.lanes,
+                            lane_width=self.scenario.lane_width, time=float(env.time), target_lane=ego.lane)

@@ -1,0 +1,155 @@
+"""The simulator-neutral contract: ``TrafficState`` in, ``Control`` out.
+
+Conventions (the whole package uses these; each simulator adapter converts at its border):
+
+- ``x`` [m] runs along the road in the direction of travel; ``y`` [m] is lateral and points to
+  the driver's **right**. Lane ``i`` has its centre at ``y = i · lane_width``.
+- Lane 0 is the **leftmost** lane; lane ``lanes − 1`` the rightmost. A *left change* lowers the
+  lane index, a *right change* raises it.
+- ``heading`` [rad] is measured from +x toward +y (positive = pointing right), 0 = along the road.
+- ``vx``, ``vy`` [m/s] are the velocity of the vehicle's centre in the same axes.
+- Positions are vehicle centres (not bumpers); ``length``/``width`` [m] are the body size.
+
+An observation array holds the state exactly (float64): a header, the ego, then the K nearest
+other vehicles by centre distance, each with a presence flag; ``decode(encode(s)) == s`` for any
+state with at most K others (others come back sorted by distance).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class VehicleState:
+    x: float  # [m]
+    y: float  # [m]
+    vx: float  # [m/s]
+    vy: float  # [m/s]
+    heading: float  # [rad]
+    lane: int  # lane index, 0 = leftmost
+    length: float = 5.0  # [m]
+    width: float = 2.0  # [m]
+    id: int = 0
+
+    @property
+    def speed(self) -> float:
+        """Speed [m/s] (magnitude of the velocity)."""
+        return math.hypot(self.vx, self.vy)
+
+    def as_tuple(self) -> tuple[float, ...]:
+        return (self.x, self.y, self.vx, self.vy, self.heading, self.lane, self.length, self.width, self.id)
+
+
+@dataclass(frozen=True)
+class TrafficState:
+    ego: VehicleState
+    others: tuple[VehicleState, ...]
+    lanes: int  # number of lanes
+    lane_width: float  # [m]
+    time: float  # [s] since the episode started
+    target_lane: int  # the ego's current target lane (equals ego.lane when not changing)
+
+    def __post_init__(self) -> None:
+        for vehicle in (self.ego, *self.others):
+            values = vehicle.as_tuple()
+            if not all(math.isfinite(v) for v in values):
+                raise ValueError(f"non-finite value in vehicle {vehicle.id}: {vehicle}")
+        if not (math.isfinite(self.time) and math.isfinite(self.lane_width)):
+            raise ValueError(f"non-finite time {self.time!r} or lane width {self.lane_width!r}")
+        if self.lanes < 1 or not 0 <= self.target_lane < self.lanes:
+            raise ValueError(f"lanes={self.lanes} and target_lane={self.target_lane} are inconsistent")
+
+    def lane_center(self, lane: int) -> float:
+        """Lateral position [m] of the centre of ``lane``."""
+        return lane * self.lane_width
+
+    def lane_of(self, y: float) -> int:
+        """Lane index containing lateral position ``y`` [m], clamped to the road."""
+        return min(max(int(math.floor(y / self.lane_width + 0.5)), 0), self.lanes - 1)
+
+    def leader(self, lane: int) -> VehicleState | None:
+        """Nearest vehicle ahead of the ego (x_i > x_ego) whose centre lies in ``lane``."""
+        ahead = [v for v in self.others if v.x > self.ego.x and self.lane_of(v.y) == lane]
+        return min(ahead, key=lambda v: (v.x, v.id), default=None)
+
+    def follower(self, lane: int) -> VehicleState | None:
+        """Nearest vehicle behind the ego (x_i <= x_ego) whose centre lies in ``lane``."""
+        behind = [v for v in self.others if v.x <= self.ego.x and self.lane_of(v.y) == lane]
+        return max(behind, key=lambda v: (v.x, -v.id), default=None)
+
+    def on_road(self, vehicle: VehicleState | None = None) -> bool:
+        """Whether ``vehicle`` (default: ego) has its centre between the outer lane edges."""
+        y = (vehicle or self.ego).y
+        half = self.lane_width / 2.0
+        return -half <= y <= self.lane_center(self.lanes - 1) + half
+
+
+# ---------------------------------------------------------------- fixed-size array encoding
+HEADER_FIELDS = ("time", "lanes", "lane_width", "target_lane")
+VEHICLE_FIELDS = ("x", "y", "vx", "vy", "heading", "lane", "length", "width", "id")
+SLOT = 1 + len(VEHICLE_FIELDS)  # presence flag + fields
+
+
+def observation_size(max_vehicles: int) -> int:
+    """Length of the observation array for K = ``max_vehicles`` others."""
+    return len(HEADER_FIELDS) + len(VEHICLE_FIELDS) + max_vehicles * SLOT
+
+
+def nearest_others(state: TrafficState, k: int) -> tuple[VehicleState, ...]:
+    """The ``k`` other vehicles nearest to the ego (centre distance), nearest first."""
+    ego = state.ego
+    return tuple(sorted(state.others, key=lambda v: (math.hypot(v.x - ego.x, v.y - ego.y), v.id))[:k])
+
+
+def encode(state: TrafficState, max_vehicles: int) -> np.ndarray:
+    """Encode ``state`` into a float64 array (ego + the K nearest others with presence flags)."""
+    obs = np.zeros(observation_size(max_vehicles), dtype=np.float64)
+    obs[:4] = (state.time, state.lanes, state.lane_width, state.target_lane)
+    offset = len(HEADER_FIELDS)
+    obs[offset:offset + len(VEHICLE_FIELDS)] = state.ego.as_tuple()
+    offset += len(VEHICLE_FIELDS)
+    for i, vehicle in enumerate(nearest_others(state, max_vehicles)):
+        start = offset + i * SLOT
+        obs[start] = 1.0
+        obs[start + 1:start + SLOT] = vehicle.as_tuple()
+    return obs
+
+
+def _vehicle(values: np.ndarray) -> VehicleState:
+    x, y, vx, vy, heading, lane, length, width, vid = (float(v) for v in values)
+    return VehicleState(x, y, vx, vy, heading, int(round(lane)), length, width, int(round(vid)))
+
+
+def decode(obs: np.ndarray) -> TrafficState:
+    """Inverse of :func:`encode` (works on float32 copies too, to float32 precision)."""
+    obs = np.asarray(obs, dtype=np.float64)
+    n_header, n_vehicle = len(HEADER_FIELDS), len(VEHICLE_FIELDS)
+    if obs.ndim != 1 or (obs.size - n_header - n_vehicle) % SLOT:
+        raise ValueError(f"observation of shape {obs.shape} is not a larl state encoding")
+    time, lanes, lane_width, target_lane = obs[:n_header]
+    ego = _vehicle(obs[n_header:n_header + n_vehicle])
+    slots = obs[n_header + n_vehicle:].reshape(-1, SLOT)
+    others = tuple(_vehicle(slot[1:]) for slot in slots if slot[0] > 0.5)
+    return TrafficState(ego, others, int(round(lanes)), float(lane_width), float(time), int(round(target_lane)))
+
+
+@dataclass(frozen=True)
+class Control:
+    """One control input, held for one control step Δt."""
+
+    acceleration: float  # [m/s²]
+    steering: float  # [rad] front-wheel angle, positive steers right (toward +y)
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """What a simulator reports after one control step."""
+
+    state: TrafficState
+    collision: bool
+    offroad: bool
+    info: dict = field(default_factory=dict)
