@@ -164,9 +164,10 @@ class PlannerConfig:
     less_slack_scale: float = 0.1  # [choice] "less-slack" multiplies both slack weights by this
     gamma_lon: float = 0.8  # γ_h: longitudinal DCBF rate
     gamma_lat: float = 0.8  # γ_l: lateral DCBF rate
-    # [choice] α: time headway in h_lon; 0.6 s covers a 0.2 s decision delay plus the distance
-    # lost when the leader brakes 1 m/s² harder than the ego can (25² × (1/10 − 1/12) ≈ 10 m at 25 m/s).
-    alpha: float = 0.6  # [s]
+    # [choice] α: time headway in h_lon. 1.0 s (IDM's is 1.5 s) is the smallest tried that keeps the
+    # ego collision-free behind a leader braking at 6 or 8 m/s² from 25 m/s with 30-50 m gaps
+    # (0.6 s collided); tests/test_planner.py checks the 8 m/s² case.
+    alpha: float = 1.0  # [s]
     # [choice] r_lon: centre-to-centre standstill distance = vehicle length 5 m + 2 m margin.
     r_lon: float = 7.0  # [m]
     # [choice] r_lat: centre-to-centre lateral clearance = vehicle width 2 m + 0.5 m margin,
@@ -186,6 +187,10 @@ class PlannerConfig:
     steer_max: float = 0.05  # [rad]; v²δ/L ≈ 6 m/s² of lateral acceleration at 25 m/s
     jerk_max: float = 10.0  # input-rate limits: |Δa| ≤ jerk_max·Δt [m/s³]
     steer_rate_max: float = 0.25  # |Δδ| ≤ steer_rate_max·Δt [rad/s]: full lock to centre in 0.2 s
+    # [choice] obstacle prediction: constant acceleration estimated from the last two speeds,
+    # clipped to what cars do; constant velocity alone reacts ~1 s late to a braking leader.
+    obstacle_accel_min: float = -10.0  # [m/s²]
+    obstacle_accel_max: float = 4.0  # [m/s²]
     n_leaders: int = 2  # longitudinal barrier slots: ego-lane and target-lane leader
     n_lateral: int = 4  # lateral barrier slots: nearest vehicles in adjacent lanes
     lane_reached_tol: float = 0.3  # [m] a lane change ends when |y − y_target| is below this

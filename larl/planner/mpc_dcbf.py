@@ -13,7 +13,8 @@ The barrier inequality is the paper's Δh + γh ≥ ε written with a non-negati
 ε := −ε_paper, so ε ≥ 0 is the amount by which safety is relaxed. The signs σ of the absolute
 values are fixed *outside* the solver from the current relative position (CasADi's ``fabs``
 inside a QP would silently linearise at the initial guess), so every barrier is linear.
-Obstacles move at constant velocity over the horizon. The states are eliminated (condensed
+Obstacles move with constant longitudinal acceleration (estimated from their last two
+observed speeds, stopping at zero speed) and constant lateral velocity over the horizon. The states are eliminated (condensed
 QP, 2N + 2 variables) and DAQP, a dense active-set QP solver, solves it. The operating point of the
 linearisation is the previous solution shifted by one step (or a constant-speed roll-out).
 """
@@ -236,6 +237,26 @@ class MPCDCBFPlanner:
         self._x_plan: np.ndarray | None = None
         self._lam_g: np.ndarray | None = None
         self.u_prev = np.zeros(NU)
+        self._seen: dict[int, tuple[float, float]] = {}  # vehicle id → (time [s], vx [m/s]) last seen
+        self._accel: dict[int, float] = {}  # vehicle id → estimated longitudinal acceleration [m/s²]
+
+    def _observe_accelerations(self, state: TrafficState) -> None:
+        """Estimate each vehicle's longitudinal acceleration from its last two observed speeds."""
+        for v in state.others:
+            last = self._seen.get(v.id)
+            if last is not None and state.time > last[0]:
+                accel = (v.vx - last[1]) / (state.time - last[0])
+                self._accel[v.id] = min(max(accel, self.config.obstacle_accel_min), self.config.obstacle_accel_max)
+            self._seen[v.id] = (state.time, v.vx)
+
+    def predict_x(self, vehicle: VehicleState, times: np.ndarray) -> np.ndarray:
+        """Longitudinal positions [m] at ``times`` [s]: constant acceleration, stopping at zero speed."""
+        accel = self._accel.get(vehicle.id, 0.0)
+        if accel < 0 and vehicle.vx > 0:
+            t = np.minimum(times, vehicle.vx / -accel)
+        else:
+            t = times
+        return vehicle.x + vehicle.vx * t + 0.5 * accel * t**2
 
     def _shifted(self, z: np.ndarray) -> np.ndarray:
         """The previous inputs moved one step forward in time (last input repeated)."""
@@ -256,6 +277,7 @@ class MPCDCBFPlanner:
         """Parameter vector p for ``state``; also returns the counts of active barriers."""
         cfg, n, dt = self.config, self.config.horizon, self.config.dt
         ego = state.ego
+        self._observe_accelerations(state)
         x0 = np.array([ego.x, ego.y, ego.speed, ego.heading])
         x_bar, u_bar = self._operating_point(x0)
         times = np.arange(n + 1) * dt
@@ -270,14 +292,14 @@ class MPCDCBFPlanner:
                 continue
             base = n_leaders * (n + 3)
             leaders[base:base + 2] = (1.0, 1.0)  # active; leader is ahead so |x − x_i| = x_i − x
-            leaders[base + 2:base + n + 3] = leader.x + leader.vx * times
+            leaders[base + 2:base + n + 3] = self.predict_x(leader, times)
             n_leaders += 1
 
         lateral = np.zeros(cfg.n_lateral * (2 * n + 2))
         n_lateral = 0
         for j, other in enumerate(lateral_candidates(state, cfg)):
             base = j * (2 * n + 2)
-            xi = other.x + other.vx * times
+            xi = self.predict_x(other, times)
             mask = (np.abs(ego_x_pred - xi) <= cfg.r_roi)[:n]
             lateral[base] = 1.0 if ego.y >= other.y else -1.0
             lateral[base + 1:base + n + 2] = other.y + other.vy * times
