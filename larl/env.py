@@ -19,8 +19,7 @@ import numpy as np
 from larl.config import EnvConfig, ObservationConfig, PlannerConfig, RewardConfig, get_planner_config, get_scenario
 from larl.planner.mpc_dcbf import MPCDCBFPlanner
 from larl.planner.reference import ReferenceTracker
-from larl.reward import larl_components, larl_reward, n_env, simple_components, simple_reward
-from larl.reward import longitudinal_gap_ttc
+from larl.reward import larl_components, larl_reward, longitudinal_gap_ttc, n_env, simple_components, simple_reward
 from larl.sims import make_simulator
 from larl.state import TrafficState, encode, observation_size
 
@@ -84,7 +83,8 @@ class LARLEnv(gym.Env):
         on_road = not result.offroad
         rc = self.config.reward_config
         if self.config.reward == "larl":
-            rewards = larl_components(prev, action, self.state, result.collision, rc, self.n_env, self.config.planner.r_roi)
+            rewards = larl_components(prev, action, self.state, result.collision, rc, self.n_env,
+                                      self.config.planner.r_roi)
             reward = larl_reward(rewards, on_road, rc)
         else:
             rewards = simple_components(self.state, result.collision, on_road, rc)

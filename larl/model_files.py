@@ -47,3 +47,14 @@ def load_tokenizer(cache: Path | None = None):
     shutil.rmtree(target, ignore_errors=True)
     tmp.rename(target)  # atomic: a reader never sees a half-written cache
     return AutoTokenizer.from_pretrained(target)
+
+
+def main() -> None:
+    """Check that the weights are installed and build the caches (run by ``make setup``)."""
+    print(f"SmolLM2 weights: {gguf_path()}")
+    tokenizer = load_tokenizer()
+    print(f"tokenizer cached under {cache_dir() / 'smollm2-tokenizer'} ({len(tokenizer)} tokens)")
+
+
+if __name__ == "__main__":
+    main()

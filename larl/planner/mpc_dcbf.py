@@ -14,9 +14,11 @@ The barrier inequality is the paper's Δh + γh ≥ ε written with a non-negati
 values are fixed *outside* the solver from the current relative position (CasADi's ``fabs``
 inside a QP would silently linearise at the initial guess), so every barrier is linear.
 Obstacles move with constant longitudinal acceleration (estimated from their last two
-observed speeds, stopping at zero speed) and constant lateral velocity over the horizon. The states are eliminated (condensed
-QP, 2N + 2 variables) and DAQP, a dense active-set QP solver, solves it. The operating point of the
-linearisation is the previous solution shifted by one step (or a constant-speed roll-out).
+observed speeds, stopping at zero speed) and constant lateral velocity over the horizon.
+The states are eliminated (condensed QP, 2N + 2 variables) and DAQP, a dense active-set QP
+solver, solves it. The operating point of the linearisation is the previous plan shifted by
+one step (or a constant-speed roll-out); the prediction integrates the plant's own Euler
+sub-steps. The yaw limit |ψ| ≤ ψ_max belongs to the state limits X.
 """
 
 from __future__ import annotations
@@ -309,15 +311,21 @@ class MPCDCBFPlanner:
         return p, n_leaders, n_lateral
 
     # ------------------------------------------------------------ solve
-    def plan(self, state: TrafficState, ref: Reference) -> Plan:
-        """Solve the QP for ``state`` and return the first control with diagnostics."""
+    def problem(self, state: TrafficState, ref: Reference) -> tuple[dict, int, int]:
+        """The QP's numeric data for ``state``: solver arguments (p, bounds, warm start) and the
+        counts of active longitudinal and lateral barriers."""
         p, n_leaders, n_lateral = self.parameters(state, ref)
-        x0 = p[:NX]
         z0 = self._z if self._z is not None else np.zeros(self.layout.n_z)
-        yaw_bound = max(self.config.yaw_max, abs(self.committed_yaw(x0[2], x0[3], self.u_prev[1])))
+        yaw_bound = max(self.config.yaw_max, abs(self.committed_yaw(p[2], p[3], self.u_prev[1])))
         lbg, ubg = self._lbg.copy(), self._ubg.copy()
         lbg[self._yaw_rows], ubg[self._yaw_rows] = -yaw_bound, yaw_bound
-        args = {"p": p, "x0": z0, "lbx": self._lbz, "ubx": self._ubz, "lbg": lbg, "ubg": ubg}
+        return {"p": p, "x0": z0, "lbx": self._lbz, "ubx": self._ubz, "lbg": lbg, "ubg": ubg}, n_leaders, n_lateral
+
+    def plan(self, state: TrafficState, ref: Reference) -> Plan:
+        """Solve the QP for ``state`` and return the first control with diagnostics."""
+        args, n_leaders, n_lateral = self.problem(state, ref)
+        p = args["p"]
+        x0 = p[:NX]
         if self._lam_g is not None:
             args["lam_g0"] = self._lam_g
         start = time.perf_counter()

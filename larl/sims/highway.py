@@ -30,7 +30,6 @@ class HighwaySimulator:
 
     def __init__(self, scenario: ScenarioConfig, control_limits: tuple[float, float, float]) -> None:
         from highway_env.envs.highway_env import HighwayEnv
-
         from highway_env.road.lane import StraightLane
 
         if scenario.lane_width != StraightLane.DEFAULT_WIDTH:

@@ -1,0 +1,55 @@
+"""Shared helpers for the benchmarks: machine description, robust statistics, report files."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+RESULTS = ROOT / "eval" / "results"
+README = ROOT / "README.md"
+
+
+def machine() -> str:
+    """One line naming the CPU, core count and Python."""
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{model}, {os.cpu_count()} cores, Python {platform.python_version()}"
+
+
+def summary_ms(seconds: list[float]) -> dict[str, float]:
+    """Median and p95 of a list of durations, in milliseconds."""
+    values = np.asarray(seconds) * 1e3
+    return {"median_ms": float(np.median(values)), "p95_ms": float(np.percentile(values, 95)), "n": len(values)}
+
+
+def write_report(name: str, lines: list[str], data: dict) -> Path:
+    """Print ``lines`` and write them (Markdown) and ``data`` (JSON) under eval/results/.
+
+    If README.md has a ``<!-- NAME:start -->`` … ``<!-- NAME:end -->`` block, the report
+    replaces its content, so the README quotes exactly what the command produced.
+    """
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    text = "\n".join(lines) + "\n"
+    print(text)
+    (RESULTS / f"{name}.md").write_text(text)
+    (RESULTS / f"{name}.json").write_text(json.dumps(data, indent=2) + "\n")
+    start, end = f"<!-- {name}:start -->", f"<!-- {name}:end -->"
+    if README.is_file():
+        readme = README.read_text()
+        if start in readme and end in readme:
+            head, rest = readme.split(start, 1)
+            tail = rest.split(end, 1)[1]
+            body = "\n".join(lines[1:]).strip()  # the report without its title
+            README.write_text(f"{head}{start}\n{body}\n{end}{tail}")
+    return RESULTS / f"{name}.md"

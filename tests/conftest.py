@@ -1,0 +1,52 @@
+"""Shared fixtures: hand-made states and a highway-env scene whose vehicles a test places."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from larl.env import LARLEnv
+from larl.state import TrafficState, VehicleState
+
+
+def vehicle(x: float, lane: int, vx: float = 25.0, vid: int = 1, dy: float = 0.0, vy: float = 0.0) -> VehicleState:
+    """A 5 m × 2 m vehicle centred in ``lane`` (4 m lanes) plus ``dy``."""
+    return VehicleState(x=x, y=4.0 * lane + dy, vx=vx, vy=vy, heading=0.0, lane=lane, id=vid)
+
+
+def scene(ego: VehicleState, *others: VehicleState, lanes: int = 3, target_lane: int | None = None,
+          time: float = 0.0) -> TrafficState:
+    return TrafficState(ego=ego, others=tuple(others), lanes=lanes, lane_width=4.0, time=time,
+                        target_lane=ego.lane if target_lane is None else target_lane)
+
+
+def place(env: LARLEnv, ego: tuple[float, int, float], others: list[tuple[float, int, float]]) -> list:
+    """Put the highway-env ego and plain kinematic vehicles at (x [m], lane, speed [m/s]).
+
+    The others are ``highway_env`` ``Vehicle`` objects that hold whatever action a test gives
+    them (no IDM), so the test scripts their motion. Returns them.
+    """
+    from highway_env.vehicle.kinematics import Vehicle
+
+    hw = env.sim.env.unwrapped
+    road, ego_vehicle = hw.road, hw.vehicle
+    ego_vehicle.position = np.array([ego[0], 4.0 * ego[1]])
+    ego_vehicle.heading, ego_vehicle.speed = 0.0, ego[2]
+    ego_vehicle.on_state_update()
+    placed = [Vehicle(road, np.array([x, 4.0 * lane]), 0.0, speed) for x, lane, speed in others]
+    road.vehicles = [ego_vehicle, *placed]
+    env.state = dataclasses.replace(env.sim.state(), target_lane=ego[1])
+    env.tracker.reset(env.state)
+    env.planner.reset()
+    return placed
+
+
+@pytest.fixture
+def empty_env():
+    """A three-lane highway-env LARL environment with one background vehicle, reset."""
+    env = LARLEnv("lane-3-density-1.0", vehicles_count=1)
+    env.reset(seed=0)
+    yield env
+    env.close()

@@ -1,0 +1,114 @@
+"""MPC-DCBF planner: safety behind a braking leader, lane changes, variants, fallback."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT, PlannerConfig, get_planner_config
+from larl.env import LARLEnv
+from larl.planner.mpc_dcbf import MPCDCBFPlanner, build_qp
+from larl.planner.reference import ReferenceTracker
+from tests.conftest import place, scene, vehicle
+
+
+def test_ego_never_hits_a_leader_braking_hard_and_slack_is_zero_while_feasible(empty_env):
+    """Leader at 30 m brakes at 8 m/s² (harder than the ego's 6 m/s²) from 25 m/s to a stop."""
+    (leader,) = place(empty_env, ego=(100.0, 1, 25.0), others=[(130.0, 1, 25.0)])
+    hard = MPCDCBFPlanner(get_planner_config("hard"))
+    feasible_steps, slack_when_feasible, min_gap = 0, 0.0, np.inf
+    for _ in range(60):
+        leader.act({"acceleration": max(-8.0, -leader.speed / 0.2), "steering": 0.0})
+        hard.u_prev = empty_env.planner.u_prev.copy()  # same problem as the slack planner's
+        hard_feasible = hard.plan(empty_env.state, empty_env.tracker.update(ACTION_KEEP, empty_env.state)
+                                  ).diagnostics.solved
+        _, _, terminated, _, info = empty_env.step(ACTION_KEEP)
+        assert not info["collision"] and not terminated
+        assert not info["unsolvable"]
+        if hard_feasible:
+            feasible_steps += 1
+            slack_when_feasible = max(slack_when_feasible, info["slack_lon"], info["slack_lat"])
+        min_gap = min(min_gap, info["leader_gap"])
+    assert feasible_steps >= 30  # the check below is about most of the run
+    assert slack_when_feasible < 1e-6
+    assert leader.speed == 0.0 and empty_env.state.ego.speed < 0.1 and min_gap > 1.0
+
+
+@pytest.mark.parametrize("action,start_lane,end_lane", [(ACTION_LEFT, 1, 0), (ACTION_RIGHT, 1, 2)])
+def test_lane_change_to_a_free_lane_completes_within_5_s_centred(empty_env, action, start_lane, end_lane):
+    place(empty_env, ego=(100.0, start_lane, 25.0), others=[(400.0, start_lane, 25.0)])
+    _, _, _, _, info = empty_env.step(action)
+    assert info["started_change"] and info["target_lane"] == end_lane
+    steps = 1
+    while steps < 25:  # 25 steps = 5 s
+        _, _, _, _, info = empty_env.step(ACTION_KEEP)
+        steps += 1
+        ego = empty_env.state.ego
+        if abs(ego.y - 4.0 * end_lane) < 0.1 and abs(ego.heading) < 0.01:
+            break
+    ego = empty_env.state.ego
+    assert abs(ego.y - 4.0 * end_lane) < 0.1 and abs(ego.heading) < 0.01, f"not centred after {steps} steps"
+    assert not info["unsolvable"] and info["slack_lat"] == 0.0
+
+
+def test_hard_variant_reports_unsolvable_on_a_crowded_start():
+    planner = MPCDCBFPlanner(get_planner_config("hard"))
+    crowded = scene(vehicle(0.0, 1, vx=25.0, vid=0), vehicle(8.0, 1, vx=15.0, vid=1))
+    tracker = ReferenceTracker(planner.config)
+    tracker.reset(crowded)
+    plan = planner.plan(crowded, tracker.update(ACTION_KEEP, crowded))
+    assert not plan.diagnostics.solved and plan.diagnostics.status.startswith("fallback")
+    assert plan.control.acceleration == planner.config.fallback_accel  # brake in lane
+    # the slack variant solves the same state by relaxing the longitudinal barrier
+    soft = MPCDCBFPlanner(get_planner_config("slack")).plan(crowded, tracker.update(ACTION_KEEP, crowded))
+    cfg = planner.config
+    assert soft.diagnostics.solved and soft.diagnostics.slack_lon > 0
+    assert soft.control.acceleration == pytest.approx(-cfg.jerk_max * cfg.dt)  # brakes as hard as the rate limit allows
+
+
+def test_lateral_barrier_holds_the_ego_beside_a_vehicle_in_the_target_lane():
+    planner = MPCDCBFPlanner(PlannerConfig())
+    alongside = scene(vehicle(0.0, 1, vid=0), vehicle(1.0, 0, vid=1))
+    tracker = ReferenceTracker(planner.config)
+    tracker.reset(alongside)
+    plan = planner.plan(alongside, tracker.update(ACTION_LEFT, alongside))
+    ys = plan.diagnostics.trajectory[:, 1]
+    assert plan.diagnostics.n_lateral == 1
+    assert ys.min() >= 2.5 - 1e-6  # never closer than r_lat to the vehicle at y = 0
+
+
+def test_barrier_signs_are_fixed_outside_the_solver():
+    """No |·| reaches CasADi: the QP's constraints are affine in the decision variables."""
+    import casadi as ca
+
+    z, p, f, g, *_ = build_qp(PlannerConfig())
+    assert ca.depends_on(ca.jacobian(g, z), z) is False
+    assert ca.is_quadratic(f, z)
+
+
+def test_reference_target_lane_persists_and_illegal_changes_are_flagged():
+    cfg = PlannerConfig()
+    tracker = ReferenceTracker(cfg)
+    start = scene(vehicle(0.0, 0, vid=0))
+    tracker.reset(start)
+    illegal = tracker.update(ACTION_LEFT, start)
+    assert illegal.illegal and illegal.target_lane == 0 and not illegal.started_change
+    first = tracker.update(ACTION_RIGHT, start)
+    assert first.started_change and first.target_lane == 1
+    midway = scene(vehicle(10.0, 0, vid=0, dy=2.5), lanes=3)
+    assert tracker.update(ACTION_KEEP, midway).target_lane == 1  # still changing
+    assert tracker.update(ACTION_RIGHT, midway).target_lane == 1  # no second change mid-way
+    arrived = scene(vehicle(20.0, 1, vid=0, dy=0.1), lanes=3)
+    assert tracker.update(ACTION_KEEP, arrived).target_lane == 1
+    assert tracker.update(ACTION_RIGHT, arrived).target_lane == 2
+
+
+def test_variants_build_and_solve_every_name():
+    state = scene(vehicle(0.0, 1, vid=0), vehicle(60.0, 1, vx=20.0, vid=1))
+    for variant in ("slack", "less-slack", "hard"):
+        planner = MPCDCBFPlanner(get_planner_config(variant))
+        tracker = ReferenceTracker(planner.config)
+        tracker.reset(state)
+        assert planner.plan(state, tracker.update(ACTION_KEEP, state)).diagnostics.solved
+    with pytest.raises(ValueError):
+        LARLEnv("lane-3-density-1.0", planner="no-such-variant")

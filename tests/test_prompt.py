@@ -1,0 +1,51 @@
+from __future__ import annotations
+
+import pytest
+
+from larl.model_files import load_tokenizer
+from larl.prompt import PromptTemplate, scenario_text
+from tests.conftest import scene, vehicle
+
+
+@pytest.fixture(scope="module")
+def tokenizer():
+    return load_tokenizer()
+
+
+def _busy_scene():
+    ego = vehicle(100.0, 1, vx=24.6, vid=0)
+    return scene(ego, vehicle(137.0, 1, vx=22.2, vid=1), vehicle(80.0, 1, vx=26.0, vid=2),
+                 vehicle(90.0, 0, vx=27.4, vid=3), vehicle(400.0, 2, vx=20.0, vid=4))
+
+
+def test_scenario_text_lists_neighbours_and_missing_lanes():
+    text = scenario_text(_busy_scene())
+    assert text.splitlines() == [
+        "ego: lane 1 of 3, 25 m/s",
+        "same lane: front 32 m 22 m/s, rear 15 m 26 m/s",
+        "left lane: front none, rear 5 m 27 m/s",
+        "right lane: front none, rear none",
+    ]
+    edge = scenario_text(scene(vehicle(0.0, 0, vid=0), target_lane=1))
+    assert "changing to lane 1" in edge and "left lane: does not exist" in edge
+
+
+def test_prompt_has_the_five_parts_and_a_constant_prefix(tokenizer):
+    template = PromptTemplate.from_tokenizer(tokenizer)
+    for part in ("Task Definition", "Traffic Preference", "Decision Cautions", "Available Actions",
+                 "0 = left change, 1 = lane keep, 2 = right change", "Current Scenario"):
+        assert part in template.prefix
+    full = template.full(_busy_scene())
+    assert full.startswith(template.prefix) and full == PromptTemplate.from_tokenizer(tokenizer).full(_busy_scene())
+    assert full.startswith("<|im_start|>system") and full.endswith("<|im_start|>assistant\n")
+
+
+def test_prefix_and_suffix_tokenize_separately_like_the_whole(tokenizer):
+    """What makes the prefix key/value cache valid: no token spans the split."""
+    template = PromptTemplate.from_tokenizer(tokenizer)
+    state = _busy_scene()
+    whole = tokenizer(template.full(state), add_special_tokens=False)["input_ids"]
+    prefix = tokenizer(template.prefix, add_special_tokens=False)["input_ids"]
+    suffix = tokenizer(template.suffix(state), add_special_tokens=False)["input_ids"]
+    assert whole == prefix + suffix
+    assert len(suffix) <= 80, f"scenario part grew to {len(suffix)} tokens"
