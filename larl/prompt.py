@@ -5,7 +5,8 @@ Definition, Traffic Preference, Decision Cautions, Available Actions (constant) 
 Scenario (changes every step). It is split as ``prefix + suffix``: the prefix (system turn and
 the four constant parts) is the same for every decision, so its key/value cache can be
 computed once; the suffix is the scenario text plus the template's closing tokens. Numbers
-are whole metres and m/s, because each digit is a token.
+are whole metres and m/s with the units stated once in the header, because each digit and
+each unit costs a token at every decision.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ DECISION_CAUTIONS = (
     "avoid needless lane changes; lanes are numbered from 0 (leftmost); gaps are bumper to bumper."
 )
 AVAILABLE_ACTIONS = "Available Actions: " + ", ".join(f"{i} = {name}" for i, name in enumerate(ACTION_NAMES)) + "."
-SCENARIO_HEADER = "Current Scenario:\n"
+SCENARIO_HEADER = "Current Scenario (front and rear vehicle of each lane as gap in m / speed in m/s):\n"
 _SENTINEL = "\x00SCENARIO\x00"
 
 
@@ -50,7 +51,7 @@ def _lane_line(state: TrafficState, lane: int, label: str, config: ObservationCo
         if vehicle is None or abs(vehicle.x - ego.x) > config.prompt_range:
             parts.append(f"{word} none")
         else:
-            parts.append(f"{word} {_gap(ego, vehicle)} m {round(vehicle.vx)} m/s")
+            parts.append(f"{word} {_gap(ego, vehicle)}/{round(vehicle.vx)}")
     return f"{label}: " + ", ".join(parts)
 
 

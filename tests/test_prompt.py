@@ -22,8 +22,8 @@ def test_scenario_text_lists_neighbours_and_missing_lanes():
     text = scenario_text(_busy_scene())
     assert text.splitlines() == [
         "ego: lane 1 of 3, 25 m/s",
-        "same lane: front 32 m 22 m/s, rear 15 m 26 m/s",
-        "left lane: front none, rear 5 m 27 m/s",
+        "same lane: front 32/22, rear 15/26",
+        "left lane: front none, rear 5/27",
         "right lane: front none, rear none",
     ]
     edge = scenario_text(scene(vehicle(0.0, 0, vid=0), target_lane=1))
@@ -48,4 +48,4 @@ def test_prefix_and_suffix_tokenize_separately_like_the_whole(tokenizer):
     prefix = tokenizer(template.prefix, add_special_tokens=False)["input_ids"]
     suffix = tokenizer(template.suffix(state), add_special_tokens=False)["input_ids"]
     assert whole == prefix + suffix
-    assert len(suffix) <= 80, f"scenario part grew to {len(suffix)} tokens"
+    assert len(suffix) <= 70, f"scenario part grew to {len(suffix)} tokens"
