@@ -230,6 +230,22 @@ def get_planner_config(variant: str = "slack", **overrides: object) -> PlannerCo
     return PlannerConfig(variant=variant, **overrides)  # type: ignore[arg-type]
 
 
+# --- PPO (Table I and Section V-A) -------------------------------------------------------------
+@dataclass(frozen=True)
+class PPOConfig:
+    learning_rate: float = 5e-4  # Section V-A
+    batch_size: int = 32  # Section V-A
+    gamma: float = 0.8  # γ: discount factor
+    gae_lambda: float = 0.95  # λ: GAE coefficient
+    clip_range: float = 0.2  # ε: surrogate clipping
+    vf_coef: float = 0.5  # c1: value-function coefficient
+    ent_coef: float = 0.0  # c2: entropy coefficient
+    # [choice] not in the paper: rollout length per environment and epochs per update.
+    n_steps: int = 256
+    n_epochs: int = 10
+    max_grad_norm: float = 0.5  # SB3's default
+
+
 # --- observation encoding --------------------------------------------------------------------
 @dataclass(frozen=True)
 class ObservationConfig:

@@ -1,0 +1,152 @@
+"""The LLM actor-critic of Section IV-B as a Stable-Baselines3 policy.
+
+observation (TrafficState encoding) → prompt suffix → SmolLM2 (frozen layers, cached prefix;
+trainable top) → hidden state at the last prompt token → MLP policy head (3 logits) and a
+separate MLP value head (fp32).
+
+The frozen layers' output for every observation seen during a rollout is memoised (keyed by
+the observation's bytes), so PPO's epochs over the rollout buffer recompute only the trainable
+layer(s) and the heads. ``LLMActorCriticPolicy.clear_cache`` is called at each rollout start
+(:class:`larl.train.TrainCallback`).
+"""
+
+from __future__ import annotations
+
+from functools import partial
+
+import numpy as np
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from torch import nn
+
+from larl.policy.backbone import Backbone, load_model, load_model_tokenizer
+from larl.prompt import PromptTemplate
+from larl.state import decode
+
+DEFAULT_NET_ARCH = {"pi": [256], "vf": [256]}
+
+
+class LLMFeaturesExtractor(BaseFeaturesExtractor):
+    """Observation batch → (B, hidden) features from the SmolLM2 backbone."""
+
+    def __init__(self, observation_space: spaces.Box, model: str | None = None, trainable_layers: int = 1,
+                 dtype: str = "bfloat16", max_cached: int = 8192) -> None:
+        hf_model = load_model(model)
+        super().__init__(observation_space, features_dim=hf_model.config.hidden_size)
+        self.backbone = Backbone(hf_model, trainable_layers, dtype)
+        del hf_model
+        self.tokenizer = load_model_tokenizer(model)
+        self.tokenizer.padding_side = "right"
+        self.template = PromptTemplate.from_tokenizer(self.tokenizer)
+        prefix = self.tokenizer(self.template.prefix, add_special_tokens=False)["input_ids"]
+        self.backbone.set_prefix(torch.tensor(prefix))
+        self.max_cached = max_cached
+        self._cache: dict[bytes, torch.Tensor] = {}
+
+    def clear_cache(self) -> None:
+        self._cache.clear()
+
+    def suffix_ids(self, observations: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
+        """Right-padded suffix token ids (B, T) and the index of each last real token (B,)."""
+        texts = [self.template.suffix(decode(row)) for row in observations]
+        encoded = self.tokenizer(texts, add_special_tokens=False, padding=True, return_tensors="pt")
+        return encoded["input_ids"], encoded["attention_mask"].sum(dim=1) - 1
+
+    def frozen_hidden(self, observations: torch.Tensor) -> list[torch.Tensor]:
+        """Per observation, the (T_i, D) hidden states at layer N_f (memoised)."""
+        rows = observations.detach().cpu().numpy()
+        keys = [row.tobytes() for row in rows]
+        missing = [i for i, key in enumerate(keys) if key not in self._cache]
+        if missing:
+            if len(self._cache) + len(missing) > self.max_cached:
+                self._cache.clear()
+            ids, last = self.suffix_ids(rows[missing])
+            hidden = self.backbone.frozen_forward(ids)
+            for j, i in enumerate(missing):
+                self._cache[keys[i]] = hidden[j, : int(last[j]) + 1].clone()
+        return [self._cache[key] for key in keys]
+
+    def forward(self, observations: torch.Tensor) -> torch.Tensor:
+        sequences = self.frozen_hidden(observations)
+        last = torch.tensor([len(s) - 1 for s in sequences])
+        padded = nn.utils.rnn.pad_sequence(sequences, batch_first=True)
+        return self.backbone.top_forward(padded, last)
+
+
+class LLMActorCriticPolicy(ActorCriticPolicy):
+    """SB3 actor-critic whose shared features extractor is the SmolLM2 backbone.
+
+    Plain-data kwargs (saved with checkpoints): ``model`` (None = bundled SmolLM2, or a local
+    directory), ``trainable_layers`` (top decoder layers that train, default 1 = the paper),
+    ``dtype`` of the frozen layers ("bfloat16" or "float32").
+    """
+
+    def __init__(self, observation_space, action_space, lr_schedule, model: str | None = None,
+                 trainable_layers: int = 1, dtype: str = "bfloat16", net_arch=None, **kwargs) -> None:
+        kwargs.update(features_extractor_class=LLMFeaturesExtractor, share_features_extractor=True,
+                      features_extractor_kwargs={"model": model, "trainable_layers": trainable_layers,
+                                                 "dtype": dtype})
+        super().__init__(observation_space, action_space, lr_schedule,
+                         net_arch=DEFAULT_NET_ARCH if net_arch is None else net_arch, **kwargs)
+
+    def _build(self, lr_schedule) -> None:
+        """SB3's build without orthogonal init of the backbone, and an optimizer over θ_train,
+        θ_P, θ_V only (the frozen weights have no gradient and are not handed to it)."""
+        ortho_init, self.ortho_init = self.ortho_init, False
+        super()._build(lr_schedule)
+        self.ortho_init = ortho_init
+        if ortho_init:
+            for module, gain in ((self.mlp_extractor, np.sqrt(2)), (self.action_net, 0.01), (self.value_net, 1.0)):
+                module.apply(partial(self.init_weights, gain=gain))
+        self.optimizer = self.optimizer_class(self.trainable_parameters(), lr=lr_schedule(1),
+                                              **self.optimizer_kwargs)
+
+    def trainable_parameters(self) -> list[nn.Parameter]:
+        return [p for p in self.parameters() if p.requires_grad]
+
+    def trainable_state_dict(self) -> dict[str, torch.Tensor]:
+        """θ_train, θ_P, θ_V by name (what a checkpoint stores; not the frozen weights)."""
+        names = {name for name, p in self.named_parameters() if p.requires_grad}
+        return {name: t.detach().clone() for name, t in self.state_dict().items() if name in names}
+
+    def load_trainable_state_dict(self, state: dict[str, torch.Tensor]) -> None:
+        expected = {name: p for name, p in self.named_parameters() if p.requires_grad}
+        if set(state) != set(expected):
+            missing, extra = sorted(set(expected) - set(state)), sorted(set(state) - set(expected))
+            raise ValueError(f"checkpoint does not match this policy: missing {missing[:3]}, unexpected {extra[:3]}")
+        for name, tensor in state.items():
+            if tensor.shape != expected[name].shape:
+                raise ValueError(f"checkpoint tensor {name} has shape {tuple(tensor.shape)}, "
+                                 f"the policy expects {tuple(expected[name].shape)}")
+        self.load_state_dict(state, strict=False)
+
+    def clear_cache(self) -> None:
+        self.features_extractor.clear_cache()
+
+    def action_probabilities(self, observations: np.ndarray) -> np.ndarray:
+        """π(a|s) for a batch of observations (B, obs_dim), as numpy (B, 3)."""
+        with torch.no_grad():
+            obs = torch.as_tensor(np.asarray(observations), dtype=torch.float32)
+            return self.get_distribution(obs).distribution.probs.numpy()
+
+
+def load_policy(path, observation_space: spaces.Box, action_space: spaces.Discrete) -> LLMActorCriticPolicy:
+    """Rebuild a trained policy from a larl checkpoint (inference mode).
+
+    A checkpoint for another observation layout, or one whose parameters do not fit the
+    policy it describes, is a ``ValueError`` naming the mismatch.
+    """
+    from larl.checkpoint import load_checkpoint
+
+    checkpoint = load_checkpoint(path)
+    expected = int(np.prod(observation_space.shape))
+    if checkpoint["observation_dim"] != expected:
+        raise ValueError(f"{path} was trained on observations of size {checkpoint['observation_dim']}, "
+                         f"this environment produces {expected}")
+    policy = LLMActorCriticPolicy(observation_space, action_space, lambda _: 0.0,
+                                  **checkpoint["config"]["policy_kwargs"])
+    policy.load_trainable_state_dict(checkpoint["trainable"])
+    policy.set_training_mode(False)
+    return policy

@@ -1,0 +1,127 @@
+"""A lean re-implementation of the Llama decoder layer (SmolLM2's), for cached, batched inference.
+
+Same arithmetic as ``transformers``' ``LlamaDecoderLayer`` (pre-norm RMSNorm, grouped-query
+attention with rotary position embeddings, SwiGLU MLP), with the Q/K/V and gate/up projections
+fused into one matmul each and without the framework's per-call overhead. Tests check it
+against the Hugging Face forward pass.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+
+def rms_norm(x: torch.Tensor, weight: torch.Tensor, eps: float) -> torch.Tensor:
+    """Llama's RMSNorm, computed in fp32 and returned in ``x``'s dtype."""
+    xf = x.float()
+    return (xf * torch.rsqrt(xf.pow(2).mean(-1, keepdim=True) + eps)).to(x.dtype) * weight
+
+
+def rotary_tables(head_dim: int, theta: float, positions: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """cos, sin of shape (positions, head_dim), as Hugging Face's default rotary embedding."""
+    inv_freq = 1.0 / (theta ** (torch.arange(0, head_dim, 2, dtype=torch.float32) / head_dim))
+    freqs = torch.outer(torch.arange(positions, dtype=torch.float32), inv_freq)
+    emb = torch.cat([freqs, freqs], dim=-1)
+    return emb.cos(), emb.sin()
+
+
+def apply_rotary(x: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor) -> torch.Tensor:
+    """Rotate ``x`` (…, T, d) by the tables (T, d) or (B, 1, T, d)."""
+    half = x.shape[-1] // 2
+    rotated = torch.cat([-x[..., half:], x[..., :half]], dim=-1)
+    return x * cos + rotated * sin
+
+
+class LlamaBlock(nn.Module):
+    """One decoder layer, its weights copied from a Hugging Face ``LlamaDecoderLayer``."""
+
+    def __init__(self, layer: nn.Module, config, dtype: torch.dtype) -> None:
+        super().__init__()
+        attn, mlp = layer.self_attn, layer.mlp
+        self.n_heads, self.n_kv = config.num_attention_heads, config.num_key_value_heads
+        self.head_dim = config.head_dim
+        self.eps = config.rms_norm_eps
+
+        def param(*tensors: torch.Tensor) -> nn.Parameter:
+            return nn.Parameter(torch.cat([t.detach() for t in tensors]).to(dtype).clone())
+
+        self.input_norm = param(layer.input_layernorm.weight)
+        self.qkv = param(attn.q_proj.weight, attn.k_proj.weight, attn.v_proj.weight)
+        self.o = param(attn.o_proj.weight)
+        self.post_norm = param(layer.post_attention_layernorm.weight)
+        self.gate_up = param(mlp.gate_proj.weight, mlp.up_proj.weight)
+        self.down = param(mlp.down_proj.weight)
+        self._packed: dict[str, torch.Tensor] = {}
+
+    def pack(self, batch_hint: int = 64) -> bool:
+        """Pre-pack the (frozen, inference-only) weights into oneDNN's layout, which runs bf16
+        matmuls ~1.3-1.7x faster on CPUs with AMX; returns False where oneDNN is unavailable."""
+        if not (torch.backends.mkldnn.is_available() and self.qkv.device.type == "cpu"):
+            return False
+        self._packed = {name: torch.ops.mkldnn._reorder_linear_weight(getattr(self, name).detach(), batch_hint)
+                        for name in ("qkv", "o", "gate_up", "down")}
+        return True
+
+    def _linear(self, x: torch.Tensor, name: str) -> torch.Tensor:
+        packed = self._packed.get(name)
+        if packed is not None:
+            return torch.ops.mkldnn._linear_pointwise(x, packed, None, "none", [], "")
+        return F.linear(x, getattr(self, name))
+
+    @property
+    def _sizes(self) -> list[int]:
+        return [self.n_heads * self.head_dim, self.n_kv * self.head_dim, self.n_kv * self.head_dim]
+
+    def _heads(self, x: torch.Tensor, n: int) -> torch.Tensor:
+        b, t, _ = x.shape
+        return x.view(b, t, n, self.head_dim).transpose(1, 2)
+
+    def key_values(self, x: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Rotated keys and values (B, H_kv, T, d) of hidden states ``x`` (B, T, D)."""
+        _, wk, wv = self.qkv.split(self._sizes)
+        normed = rms_norm(x, self.input_norm, self.eps)
+        k = self._heads(F.linear(normed, wk), self.n_kv)
+        v = self._heads(F.linear(normed, wv), self.n_kv)
+        return apply_rotary(k, cos, sin), v
+
+    def _finish(self, x: torch.Tensor, attended: torch.Tensor) -> torch.Tensor:
+        b, _, t, _ = attended.shape
+        x = x + self._linear(attended.transpose(1, 2).reshape(b, t, -1), "o")
+        gate, up = self._linear(rms_norm(x, self.post_norm, self.eps), "gate_up").chunk(2, dim=-1)
+        return x + self._linear(F.silu(gate) * up, "down")
+
+    def forward(self, x: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor, past: tuple | None = None,
+                mask: torch.Tensor | None = None) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
+        """Full layer on ``x`` (B, T, D) after cached ``past`` keys/values (1 or B, H_kv, P, d).
+
+        ``mask`` (T, P + T) is True where a query may attend; without it attention is causal
+        with no past. Returns the output and this call's (keys, values).
+        """
+        q, k, v = self._linear(rms_norm(x, self.input_norm, self.eps), "qkv").split(self._sizes, dim=-1)
+        q = apply_rotary(self._heads(q, self.n_heads), cos, sin)
+        k = apply_rotary(self._heads(k, self.n_kv), cos, sin)
+        v = self._heads(v, self.n_kv)
+        keys, values = k, v
+        if past is not None:
+            batch = x.shape[0]
+            keys = torch.cat([past[0].expand(batch, -1, -1, -1), k], dim=2)
+            values = torch.cat([past[1].expand(batch, -1, -1, -1), v], dim=2)
+        attended = F.scaled_dot_product_attention(q, keys, values, attn_mask=mask, is_causal=mask is None,
+                                                  enable_gqa=True)
+        return self._finish(x, attended), (k, v)
+
+    def forward_last(self, x_last: torch.Tensor, cos_last: torch.Tensor, sin_last: torch.Tensor,
+                     keys: torch.Tensor, values: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """The layer's output for one query token per sample.
+
+        ``x_last`` (B, 1, D) is the hidden state of the token, ``cos_last``/``sin_last``
+        (B, 1, 1, d) its rotary tables, ``keys``/``values`` (B, H_kv, S, d) the rotated keys and
+        values of every position it may see, ``mask`` (B, 1, 1, S) which of them it attends to.
+        """
+        wq = self.qkv[: self.n_heads * self.head_dim]
+        q = apply_rotary(self._heads(F.linear(rms_norm(x_last, self.input_norm, self.eps), wq), self.n_heads),
+                         cos_last, sin_last)
+        attended = F.scaled_dot_product_attention(q, keys, values, attn_mask=mask, enable_gqa=True)
+        return self._finish(x_last, attended)

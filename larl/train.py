@@ -1,0 +1,234 @@
+"""Train the LLM actor-critic with PPO: ``python -m larl.train --sim highway --scenario lane-4-density-2.0``.
+
+Defaults are the paper's (Table I, Section V-A). The run directory holds ``checkpoints/last.pt``
+(written after every PPO update: θ_train + heads + optimizer + counters + config),
+``progress.csv`` (``progress.csv.N``: segments before each resume) and TensorBoard logs (``train/``, ``rollout/``), ``training_curve.png`` and
+``command.txt``. ``--resume`` continues a run from its last checkpoint.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import shlex
+import sys
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+from tqdm import tqdm
+
+from larl.checkpoint import load_checkpoint, save_checkpoint
+from larl.config import PLANNER_VARIANTS, REWARDS, SIMULATORS, PPOConfig, get_scenario
+from larl.env import LARLEnv
+from larl.policy.actor_critic import LLMActorCriticPolicy
+
+CHECKPOINT = Path("checkpoints") / "last.pt"
+
+
+@dataclass
+class TrainArgs:
+    sim: str = field(default="highway", metadata={"help": f"simulator: {', '.join(SIMULATORS)}"})
+    scenario: str = field(default="lane-4-density-2.0", metadata={"help": "named scenario"})
+    timesteps: int = field(default=40_000, metadata={"help": "total environment steps (paper: 40,000)"})
+    out: str = field(default="", metadata={"help": "run directory (default runs/<scenario>__larl__<seed>__<time>)"})
+    seed: int = field(default=0, metadata={"help": "seed of torch, numpy and the environments"})
+    reward: str = field(default="larl", metadata={"help": f"reward: {', '.join(REWARDS)} (simple = ablation)"})
+    planner: str = field(default="slack", metadata={"help": f"planner variant: {', '.join(PLANNER_VARIANTS)}"})
+    n_envs: int = field(default=1, metadata={"help": "parallel environment processes"})
+    vehicles_count: int = field(default=0, metadata={"help": "background vehicles (0 = the scenario's)"})
+    model: str = field(default="", metadata={"help": "local model directory (default: bundled SmolLM2)"})
+    trainable_layers: int = field(default=1, metadata={"help": "top decoder layers that train (paper: 1)"})
+    dtype: str = field(default="bfloat16", metadata={"help": "frozen-layer dtype: bfloat16 or float32"})
+    n_steps: int = field(default=PPOConfig.n_steps, metadata={"help": "rollout length per environment"})
+    n_epochs: int = field(default=PPOConfig.n_epochs, metadata={"help": "PPO epochs per update"})
+    resume: bool = field(default=False, metadata={"help": "continue the run in --out from its last checkpoint"})
+
+
+def parse_args(argv: list[str] | None = None) -> TrainArgs:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    for f in dataclasses.fields(TrainArgs):
+        if f.type == "bool":
+            parser.add_argument(f"--{f.name.replace('_', '-')}", action="store_true", help=f.metadata["help"])
+        else:
+            kind = {"int": int, "str": str}[f.type]
+            parser.add_argument(f"--{f.name.replace('_', '-')}", type=kind, default=f.default, help=f.metadata["help"])
+    return TrainArgs(**vars(parser.parse_args(argv)))
+
+
+def make_env(args: TrainArgs):
+    def thunk():
+        overrides = {"vehicles_count": args.vehicles_count} if args.vehicles_count else {}
+        return Monitor(LARLEnv(args.scenario, simulator=args.sim, reward=args.reward, planner=args.planner,
+                               **overrides))
+    return thunk
+
+
+def policy_kwargs(args: TrainArgs) -> dict:
+    return {"model": args.model or None, "trainable_layers": args.trainable_layers, "dtype": args.dtype}
+
+
+def build_model(args: TrainArgs, env, out: Path) -> PPO:
+    ppo = PPOConfig()
+    model = PPO(LLMActorCriticPolicy, env, learning_rate=ppo.learning_rate, n_steps=args.n_steps,
+                batch_size=ppo.batch_size, n_epochs=args.n_epochs, gamma=ppo.gamma, gae_lambda=ppo.gae_lambda,
+                clip_range=ppo.clip_range, vf_coef=ppo.vf_coef, ent_coef=ppo.ent_coef,
+                max_grad_norm=ppo.max_grad_norm, policy_kwargs=policy_kwargs(args), seed=args.seed, device="cpu",
+                verbose=0)
+    model.set_logger(configure(str(out), ["csv", "tensorboard"]))
+    return model
+
+
+class TrainCallback(BaseCallback):
+    """Progress bar with running success rate and reward, a checkpoint after every update, the
+    success rate in the logger, and the training curve."""
+
+    def __init__(self, args: TrainArgs, out: Path, total: int) -> None:
+        super().__init__()
+        self.args, self.out, self.total = args, out, total
+        self.outcomes: deque[bool] = deque(maxlen=20)
+        self.returns: deque[float] = deque(maxlen=20)
+        self.bar: tqdm | None = None
+        self._unsolvable: np.ndarray | None = None
+        self._started = False
+
+    def _on_training_start(self) -> None:
+        self.bar = tqdm(total=self.total, initial=self.model.num_timesteps, unit="step", desc="PPO", dynamic_ncols=True)
+        self._unsolvable = np.zeros(self.training_env.num_envs, dtype=bool)
+
+    def _on_rollout_start(self) -> None:
+        # runs after the previous PPO update: the weights on disk match num_timesteps
+        if self._started:
+            self.save()
+        self._started = True
+        self.model.policy.clear_cache()
+
+    def _on_step(self) -> bool:
+        for i, (info, done) in enumerate(zip(self.locals["infos"], self.locals["dones"], strict=True)):
+            self._unsolvable[i] |= bool(info.get("unsolvable", False))
+            if done:
+                self.outcomes.append(not info.get("collision", False) and not self._unsolvable[i])
+                if "episode" in info:
+                    self.returns.append(float(info["episode"]["r"]))
+                self._unsolvable[i] = False
+        self.bar.update(self.training_env.num_envs)
+        if self.outcomes:
+            self.bar.set_postfix(success=f"{np.mean(self.outcomes):.0%}",
+                                 ep_reward=f"{np.mean(self.returns) if self.returns else float('nan'):.2f}",
+                                 episodes=len(self.outcomes))
+        return True
+
+    def _on_rollout_end(self) -> None:
+        if self.outcomes:
+            self.logger.record("rollout/success_rate", float(np.mean(self.outcomes)))
+
+    def _on_training_end(self) -> None:
+        self.save()
+        self.bar.close()
+
+    def save(self) -> None:
+        policy = self.model.policy
+        save_checkpoint(self.out / CHECKPOINT, trainable=policy.trainable_state_dict(),
+                        optimizer=policy.optimizer.state_dict(), num_timesteps=self.model.num_timesteps,
+                        config={"args": dataclasses.asdict(self.args), "policy_kwargs": policy_kwargs(self.args)},
+                        observation_dim=int(np.prod(policy.observation_space.shape)))
+        plot_training_curve(self.out)
+
+
+def read_progress(out: Path):
+    """All of a run's ``progress.csv`` rows, earlier segments (before each resume) first."""
+    import pandas as pd
+
+    segments = sorted(out.glob("progress.csv.*"), key=lambda p: int(p.suffix[1:])) + [out / "progress.csv"]
+    frames = [pd.read_csv(p) for p in segments if p.is_file() and p.stat().st_size > 0]
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
+def _keep_progress_segment(out: Path) -> None:
+    """SB3's CSV logger truncates progress.csv; on resume keep the old rows as the next segment."""
+    current = out / "progress.csv"
+    if current.is_file():
+        current.rename(out / f"progress.csv.{len(list(out.glob('progress.csv.*')))}")
+
+
+def plot_training_curve(out: Path) -> Path | None:
+    """``training_curve.png``: mean episode reward and success rate per PPO update."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    data = read_progress(out)
+    if "time/total_timesteps" not in data:
+        return None
+    fig, (ax_r, ax_s) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    steps = data["time/total_timesteps"]
+    if "rollout/ep_rew_mean" in data:
+        ax_r.plot(steps, data["rollout/ep_rew_mean"], marker=".")
+    ax_r.set_ylabel("mean episode reward")
+    if "rollout/success_rate" in data:
+        ax_s.plot(steps, 100 * data["rollout/success_rate"], marker=".", color="tab:green")
+    ax_s.set_ylabel("success rate [%]\n(last 20 episodes)")
+    ax_s.set_xlabel("environment steps")
+    fig.suptitle(f"LA-RL training: {out.name}")
+    fig.tight_layout()
+    path = out / "training_curve.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def resolve_run(args: TrainArgs) -> tuple[TrainArgs, Path, dict | None]:
+    """The run directory and, with --resume, the saved args and checkpoint."""
+    if args.resume:
+        if not args.out:
+            raise SystemExit("--resume needs --out pointing at the run to continue")
+        out = Path(args.out)
+        checkpoint = load_checkpoint(out / CHECKPOINT)
+        saved = TrainArgs(**checkpoint["config"]["args"])
+        return dataclasses.replace(saved, timesteps=args.timesteps, resume=True, out=str(out)), out, checkpoint
+    get_scenario(args.scenario)  # fail fast on a bad name
+    out = Path(args.out or f"runs/{args.scenario}__larl__{args.seed}__{time.strftime('%Y%m%d-%H%M%S')}")
+    if (out / CHECKPOINT).exists():
+        raise SystemExit(f"{out} already holds a run; pass --resume to continue it or choose another --out")
+    return args, out, None
+
+
+def train(args: TrainArgs) -> Path:
+    args, out, checkpoint = resolve_run(args)
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "command.txt", "a") as f:
+        f.write("python -m larl.train " + " ".join(shlex.quote(a) for a in sys.argv[1:]) + "\n")
+    (out / "args.json").write_text(json.dumps(dataclasses.asdict(args), indent=2) + "\n")
+    if checkpoint is not None:
+        _keep_progress_segment(out)
+    vec_cls = SubprocVecEnv if args.n_envs > 1 else DummyVecEnv
+    env = vec_cls([make_env(args) for _ in range(args.n_envs)])
+    model = build_model(args, env, out)
+    if checkpoint is not None:
+        model.policy.load_trainable_state_dict(checkpoint["trainable"])
+        model.policy.optimizer.load_state_dict(checkpoint["optimizer"])
+        model.num_timesteps = int(checkpoint["num_timesteps"])
+        print(f"resuming {out} at {model.num_timesteps} steps")
+    remaining = args.timesteps - model.num_timesteps
+    if remaining > 0:
+        callback = TrainCallback(args, out, args.timesteps)
+        model.learn(total_timesteps=remaining, callback=callback, reset_num_timesteps=checkpoint is None)
+    env.close()
+    return out / CHECKPOINT
+
+
+def main(argv: list[str] | None = None) -> None:
+    print(f"checkpoint: {train(parse_args(argv))}")
+
+
+if __name__ == "__main__":
+    main()

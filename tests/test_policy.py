@@ -1,0 +1,130 @@
+"""LLM actor-critic on the real SmolLM2 weights: split, equivalence of the fast path, checkpoints."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from larl.checkpoint import load_checkpoint, save_checkpoint
+from larl.env import LARLEnv
+from larl.policy.actor_critic import LLMActorCriticPolicy, load_policy
+from larl.policy.backbone import Backbone, load_model, reference_features
+from larl.state import encode
+from tests.conftest import scene, vehicle
+
+STATES = [
+    scene(vehicle(100.0, 1, vx=24.6, vid=0), vehicle(137.0, 1, vx=22.2, vid=1), vehicle(80.0, 1, vid=2)),
+    scene(vehicle(50.0, 0, vx=20.0, vid=0), vehicle(67.0, 0, vx=22.0, vid=1), vehicle(40.0, 1, vid=2),
+          vehicle(110.0, 1, vx=28.0, vid=3), target_lane=1),
+    scene(vehicle(10.0, 2, vx=29.0, vid=0), lanes=4),
+]
+
+
+@pytest.fixture(scope="module")
+def env():
+    environment = LARLEnv("lane-3-density-1.0", vehicles_count=1)
+    yield environment
+    environment.close()
+
+
+@pytest.fixture(scope="module")
+def hf_model():
+    return load_model()
+
+
+def make_policy(env, **kwargs) -> LLMActorCriticPolicy:
+    return LLMActorCriticPolicy(env.observation_space, env.action_space, lambda _: 5e-4, **kwargs)
+
+
+@pytest.fixture(scope="module")
+def policy(env):
+    return make_policy(env, dtype="float32")
+
+
+def observations(env) -> np.ndarray:
+    return np.stack([encode(s, env.config.observation.max_vehicles) for s in STATES]).astype(np.float32)
+
+
+def test_only_the_top_layer_and_heads_train_and_sb3_init_leaves_the_backbone_alone(policy, hf_model):
+    backbone = policy.features_extractor.backbone
+    assert backbone.n_frozen == 29 and len(backbone.trainable) == 1
+    layers = hf_model.model.layers
+    top = layers[29]
+    torch.testing.assert_close(backbone.trainable[0].gate_up.data,
+                               torch.cat([top.mlp.gate_proj.weight, top.mlp.up_proj.weight]), rtol=0, atol=0)
+    first = layers[0].self_attn
+    torch.testing.assert_close(backbone.frozen[0].qkv.data, torch.cat(
+        [first.q_proj.weight, first.k_proj.weight, first.v_proj.weight]), rtol=0, atol=0)
+    assert not any(p.requires_grad for p in backbone.frozen.parameters()) and not backbone.embed.weight.requires_grad
+    trainable = policy.trainable_parameters()
+    in_optimizer = [p for group in policy.optimizer.param_groups for p in group["params"]]
+    assert len(in_optimizer) == len(trainable) and all(p.requires_grad for p in in_optimizer)
+    n_top = sum(p.numel() for p in backbone.trainable.parameters()) + backbone.final_norm.numel()
+    n_heads = sum(p.numel() for m in (policy.mlp_extractor, policy.action_net, policy.value_net)
+                  for p in m.parameters())
+    assert sum(p.numel() for p in trainable) == n_top + n_heads
+
+
+def test_cached_last_token_path_equals_the_plain_full_forward(env, policy, hf_model):
+    """fp32: the prefix cache, suffix-only frozen pass and last-token top layer change nothing."""
+    extractor = policy.features_extractor
+    prompts = [extractor.template.full(s) for s in STATES]
+    reference = reference_features(hf_model, extractor.tokenizer, prompts)
+    obs = torch.as_tensor(observations(env))
+    fast = extractor(obs)
+    torch.testing.assert_close(fast, reference, rtol=0, atol=1e-3)
+    again = extractor(obs)  # memoised frozen activations
+    torch.testing.assert_close(again, fast, rtol=0, atol=0)
+
+
+def test_bf16_frozen_layers_give_the_same_decisions_within_tolerance(env, policy):
+    fast = make_policy(env, dtype="bfloat16")
+    fast.load_trainable_state_dict(policy.trainable_state_dict())
+    obs = observations(env)
+    p32, p16 = policy.action_probabilities(obs), fast.action_probabilities(obs)
+    np.testing.assert_allclose(p16, p32, atol=0.02)
+    with torch.no_grad():
+        v32 = policy.predict_values(torch.as_tensor(obs))
+        v16 = fast.predict_values(torch.as_tensor(obs))
+    np.testing.assert_allclose(v16.numpy(), v32.numpy(), atol=0.05)
+
+
+def test_two_trainable_layers_path_matches_too(hf_model):
+    backbone = Backbone(hf_model, trainable_layers=2, frozen_dtype="float32")
+    from larl.model_files import load_tokenizer
+    from larl.prompt import PromptTemplate
+
+    tokenizer = load_tokenizer()
+    tokenizer.padding_side = "right"
+    template = PromptTemplate.from_tokenizer(tokenizer)
+    backbone.set_prefix(torch.tensor(tokenizer(template.prefix, add_special_tokens=False)["input_ids"]))
+    enc = tokenizer([template.suffix(s) for s in STATES], add_special_tokens=False, padding=True, return_tensors="pt")
+    features = backbone.top_forward(backbone.frozen_forward(enc["input_ids"]), enc["attention_mask"].sum(1) - 1)
+    reference = reference_features(hf_model, tokenizer, [template.full(s) for s in STATES])
+    torch.testing.assert_close(features, reference, rtol=0, atol=1e-3)
+
+
+def test_checkpoint_round_trip_and_bad_checkpoints(env, policy, tmp_path):
+    state = policy.trainable_state_dict()
+    path = save_checkpoint(tmp_path / "ok.pt", trainable=state, optimizer=None, num_timesteps=5,
+                           config={"args": {}, "policy_kwargs": {"model": None, "trainable_layers": 1,
+                                                                 "dtype": "float32"}},
+                           observation_dim=env.observation_space.shape[0])
+    loaded = load_policy(path, env.observation_space, env.action_space)
+    obs = observations(env)
+    np.testing.assert_allclose(loaded.action_probabilities(obs), policy.action_probabilities(obs), atol=1e-6)
+
+    (tmp_path / "corrupt.pt").write_bytes(b"\x00not a checkpoint" * 10)
+    with pytest.raises(ValueError, match="not a readable larl checkpoint"):
+        load_checkpoint(tmp_path / "corrupt.pt")
+    with pytest.raises(FileNotFoundError):
+        load_checkpoint(tmp_path / "missing.pt")
+    wrong_obs = save_checkpoint(tmp_path / "obs.pt", trainable=state, optimizer=None, num_timesteps=0,
+                                config=load_checkpoint(path)["config"], observation_dim=99)
+    with pytest.raises(ValueError, match="observations of size 99"):
+        load_policy(wrong_obs, env.observation_space, env.action_space)
+    two_layers = dict(state)
+    two_layers["features_extractor.backbone.trainable.1.down"] = torch.zeros(1)
+    with pytest.raises(ValueError, match="does not match"):
+        policy.load_trainable_state_dict(two_layers)
