@@ -5,7 +5,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 
-.PHONY: setup test lint bench
+.PHONY: setup test lint bench bench-core bench-policy
 
 setup:
 	$(PYTHON) -m venv $(VENV)
@@ -21,5 +21,10 @@ test:
 lint:
 	$(VENV)/bin/ruff check larl tests
 
-bench:
+bench: bench-core bench-policy
+
+bench-core:
 	$(PY) -m larl.benchmarks.core
+
+bench-policy:
+	$(PY) -m larl.benchmarks.policy

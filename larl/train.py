@@ -2,8 +2,9 @@
 
 Defaults are the paper's (Table I, Section V-A). The run directory holds ``checkpoints/last.pt``
 (written after every PPO update: θ_train + heads + optimizer + counters + config),
-``progress.csv`` (``progress.csv.N``: segments before each resume) and TensorBoard logs (``train/``, ``rollout/``), ``training_curve.png`` and
-``command.txt``. ``--resume`` continues a run from its last checkpoint.
+``progress.csv`` (``progress.csv.N``: segments before each resume) and TensorBoard logs
+(``train/``, ``rollout/``), ``training_curve.png``,
+``summary.md`` and ``command.txt``. ``--resume`` continues a run from its last checkpoint.
 """
 
 from __future__ import annotations
@@ -141,6 +142,7 @@ class TrainCallback(BaseCallback):
                         config={"args": dataclasses.asdict(self.args), "policy_kwargs": policy_kwargs(self.args)},
                         observation_dim=int(np.prod(policy.observation_space.shape)))
         plot_training_curve(self.out)
+        write_summary(self.out, self.model.num_timesteps)
 
 
 def read_progress(out: Path):
@@ -186,6 +188,27 @@ def plot_training_curve(out: Path) -> Path | None:
     return path
 
 
+def write_summary(out: Path, num_timesteps: int) -> Path:
+    """``summary.md``: the budget reached so far and the last logged reward and success rate."""
+    data = read_progress(out)
+    last = data.iloc[-1] if len(data) else {}
+
+    def value(key: str) -> str:
+        return f"{last[key]:.3f}" if key in last and last[key] == last[key] else "n/a"
+
+    commands = (out / "command.txt").read_text().strip().splitlines() if (out / "command.txt").is_file() else []
+    lines = [f"# Training run `{out.name}`", "",
+             f"- environment steps trained: **{num_timesteps}** (the paper trains 40,000)",
+             f"- PPO updates: {len(data)}",
+             f"- last mean episode reward (SB3 `rollout/ep_rew_mean`): {value('rollout/ep_rew_mean')}",
+             f"- last success rate over 20 training episodes: {value('rollout/success_rate')}",
+             "", "Commands that produced it (in order):", "", "```", *commands, "```", "",
+             "![training curve](training_curve.png)", ""]
+    path = out / "summary.md"
+    path.write_text("\n".join(lines))
+    return path
+
+
 def resolve_run(args: TrainArgs) -> tuple[TrainArgs, Path, dict | None]:
     """The run directory and, with --resume, the saved args and checkpoint."""
     if args.resume:
@@ -222,6 +245,9 @@ def train(args: TrainArgs) -> Path:
     if remaining > 0:
         callback = TrainCallback(args, out, args.timesteps)
         model.learn(total_timesteps=remaining, callback=callback, reset_num_timesteps=checkpoint is None)
+    else:  # nothing left to train: refresh the curve and the summary
+        plot_training_curve(out)
+        write_summary(out, model.num_timesteps)
     env.close()
     return out / CHECKPOINT
 

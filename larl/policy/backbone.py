@@ -22,7 +22,7 @@ import torch
 from torch import nn
 
 from larl.model_files import converted_model_dir
-from larl.policy.llama import LlamaBlock, rotary_tables, rms_norm
+from larl.policy.llama import LlamaBlock, rms_norm, rotary_tables
 
 DTYPES = {"bfloat16": torch.bfloat16, "float32": torch.float32}
 

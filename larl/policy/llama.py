@@ -64,6 +64,10 @@ class LlamaBlock(nn.Module):
                         for name in ("qkv", "o", "gate_up", "down")}
         return True
 
+    def unpack(self) -> None:
+        """Drop the pre-packed weights (back to plain matmuls)."""
+        self._packed = {}
+
     def _linear(self, x: torch.Tensor, name: str) -> torch.Tensor:
         packed = self._packed.get(name)
         if packed is not None:
@@ -99,9 +103,10 @@ class LlamaBlock(nn.Module):
         ``mask`` (T, P + T) is True where a query may attend; without it attention is causal
         with no past. Returns the output and this call's (keys, values).
         """
-        q, k, v = self._linear(rms_norm(x, self.input_norm, self.eps), "qkv").split(self._sizes, dim=-1)
-        q = apply_rotary(self._heads(q, self.n_heads), cos, sin)
-        k = apply_rotary(self._heads(k, self.n_kv), cos, sin)
+        q_size, kv_size, _ = self._sizes
+        qk, v = self._linear(rms_norm(x, self.input_norm, self.eps), "qkv").split([q_size + kv_size, kv_size], dim=-1)
+        qk = apply_rotary(self._heads(qk, self.n_heads + self.n_kv), cos, sin)  # one rotation for q and k
+        q, k = qk[:, : self.n_heads], qk[:, self.n_heads:]
         v = self._heads(v, self.n_kv)
         keys, values = k, v
         if past is not None:

@@ -1,0 +1,203 @@
+"""Policy benchmark (``make bench-policy``): decision latency, throughput, PPO update, memory, load.
+
+All on real observations recorded from ``lane-4-density-2.0`` (lane keep), in one run:
+
+- decision latency, batch 1, observation → action probabilities, for each optimisation step:
+  the plain Hugging Face fp32 forward of the whole prompt (baseline), the lean fp32 layers with
+  the prefix cache, the same in bf16, and bf16 with pre-packed weights (larl's default);
+- throughput at batch 8;
+- one PPO epoch over a 256-sample rollout with memoised frozen activations vs recomputing the
+  whole backbone for every minibatch;
+- peak resident memory of a short training run, and model load times (conversion, later runs).
+
+Writes ``eval/results/bench_policy.{md,json}`` and the README block.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+import torch
+
+from larl.benchmarks.common import machine, summary_ms, write_report
+from larl.config import ACTION_KEEP
+from larl.env import LARLEnv
+from larl.policy.actor_critic import LLMActorCriticPolicy
+from larl.policy.backbone import load_model
+
+
+def record_observations(n: int) -> tuple[LARLEnv, np.ndarray]:
+    env = LARLEnv("lane-4-density-2.0")
+    obs, _ = env.reset(seed=0)
+    observations = [obs]
+    while len(observations) < n:
+        obs, _, terminated, truncated, _ = env.step(ACTION_KEEP)
+        observations.append(obs)
+        if terminated or truncated:
+            obs, _ = env.reset(seed=len(observations))
+    return env, np.asarray(observations, dtype=np.float32)
+
+
+def policy_for(env: LARLEnv, dtype: str) -> LLMActorCriticPolicy:
+    return LLMActorCriticPolicy(env.observation_space, env.action_space, lambda _: 5e-4, dtype=dtype)
+
+
+def time_decisions(decide, observations: np.ndarray, batch: int) -> list[float]:
+    times = []
+    for start in range(0, len(observations) - batch + 1, batch):
+        chunk = observations[start:start + batch]
+        begin = time.perf_counter()
+        decide(chunk)
+        times.append(time.perf_counter() - begin)
+    return times
+
+
+def fresh(policy: LLMActorCriticPolicy):
+    """Decide without the memo (every observation is new to the policy, as when driving)."""
+    def decide(chunk):
+        policy.clear_cache()
+        return policy.action_probabilities(chunk)
+    return decide
+
+
+def plain_decide(policy: LLMActorCriticPolicy, hf_model):
+    """Baseline: the whole prompt through the Hugging Face model in fp32, then the same heads."""
+    extractor = policy.features_extractor
+
+    def decide(chunk):
+        from larl.state import decode
+
+        with torch.no_grad():
+            feats = []
+            for row in chunk:
+                ids = extractor.tokenizer(extractor.template.full(decode(row)), add_special_tokens=False,
+                                          return_tensors="pt")["input_ids"]
+                feats.append(hf_model.model(input_ids=ids).last_hidden_state[0, -1])
+            latent_pi, _ = policy.mlp_extractor(torch.stack(feats))
+            return torch.softmax(policy.action_net(latent_pi), -1)
+    return decide
+
+
+def ppo_epoch_seconds(policy: LLMActorCriticPolicy, observations: np.ndarray, memoised: bool) -> float:
+    """One PPO-style epoch (forward + backward of evaluate_actions, batch 32) over the samples."""
+    obs = torch.as_tensor(observations)
+    actions = torch.ones(len(obs), dtype=torch.long)
+    policy.clear_cache()
+    with torch.no_grad():
+        policy(obs)  # the rollout pass fills the memo
+    policy.set_training_mode(True)
+    start = time.perf_counter()
+    for i in range(0, len(obs), 32):
+        if not memoised:
+            policy.clear_cache()
+        values, log_prob, _ = policy.evaluate_actions(obs[i:i + 32], actions[i:i + 32])
+        loss = -(log_prob.mean()) + 0.5 * values.pow(2).mean()
+        policy.optimizer.zero_grad()
+        loss.backward()
+        policy.optimizer.step()
+    policy.set_training_mode(False)
+    return time.perf_counter() - start
+
+
+def training_peak_rss_mib(steps: int) -> float:
+    with tempfile.TemporaryDirectory() as out:
+        subprocess.run([sys.executable, "-m", "larl.train", "--timesteps", str(steps), "--n-steps", str(steps // 2),
+                        "--n-epochs", "2", "--out", out], check=True, capture_output=True)
+    return resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+
+
+def load_seconds() -> tuple[float, float]:
+    """(first run: GGUF conversion into an empty cache, later run) in seconds, fresh processes."""
+    code = ("import time; t = time.perf_counter(); from larl.env import LARLEnv; "
+            "from larl.policy.actor_critic import LLMActorCriticPolicy as P; e = LARLEnv(vehicles_count=1); "
+            "P(e.observation_space, e.action_space, lambda _: 0.0); print(time.perf_counter() - t)")
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "LARL_CACHE": cache}
+        first = float(subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True,
+                                     text=True).stdout.split()[-1])
+    later = float(subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
+                                 text=True).stdout.split()[-1])
+    return first, later
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--observations", type=int, default=64)
+    args = parser.parse_args()
+
+    env, observations = record_observations(args.observations)
+    hf_model = load_model()
+    fast = policy_for(env, "bfloat16")
+    fp32 = policy_for(env, "float32")
+    fp32.load_trainable_state_dict(fast.trainable_state_dict())
+    unpacked = policy_for(env, "bfloat16")
+    unpacked.load_trainable_state_dict(fast.trainable_state_dict())
+    for block in unpacked.features_extractor.backbone.frozen:
+        block.unpack()
+    for policy in (fast, fp32, unpacked):
+        fresh(policy)(observations[:2])  # warm-up
+
+    variants = {
+        "plain fp32, whole prompt (Hugging Face)": time_decisions(plain_decide(fast, hf_model), observations[:12], 1),
+        "lean fp32, prefix cached": time_decisions(fresh(fp32), observations, 1),
+        "lean bf16, prefix cached": time_decisions(fresh(unpacked), observations, 1),
+        "lean bf16, prefix cached, packed weights (default)": time_decisions(fresh(fast), observations, 1),
+    }
+    latency = {name: summary_ms(t) for name, t in variants.items()}
+    batch8 = time_decisions(fresh(fast), observations, 8)
+    throughput = 8 / float(np.median(batch8))
+    suffix_tokens = [int(fast.features_extractor.suffix_ids(observations[i:i + 1])[0].shape[1])
+                     for i in range(len(observations))]
+    memo = ppo_epoch_seconds(fast, observations, memoised=True)
+    recompute = ppo_epoch_seconds(fast, observations, memoised=False)
+    peak = training_peak_rss_mib(64)
+    first_load, later_load = load_seconds()
+
+    baseline = latency["plain fp32, whole prompt (Hugging Face)"]["median_ms"]
+    default = latency["lean bf16, prefix cached, packed weights (default)"]["median_ms"]
+    verdict = "met" if default <= 30 and baseline / default >= 10 else "not met"
+    lines = [
+        "# Policy benchmark (`make bench-policy`)",
+        "",
+        f"Machine: {machine()}. Command: `make bench-policy` (`python -m larl.benchmarks.policy`).",
+        f"{len(observations)} observations from `lane-4-density-2.0`; scenario suffix median "
+        f"{np.median(suffix_tokens):.0f} tokens (prefix cached).",
+        "",
+        "## Decision latency, batch 1 (observation → action probabilities)",
+        "",
+        "| path | median [ms] | p95 [ms] | speed-up vs plain |",
+        "|---|---|---|---|",
+        *[f"| {name} | {r['median_ms']:.1f} | {r['p95_ms']:.1f} | {baseline / r['median_ms']:.1f}x |"
+          for name, r in latency.items()],
+        "",
+        f"Default path: **{default:.1f} ms** per decision, **{baseline / default:.1f}x** faster than the plain "
+        f"fp32 forward (target ≤ 30 ms and ≥ 10x: {verdict}).",
+        f"Throughput at batch 8: {throughput:.1f} decisions/s.",
+        "",
+        "## PPO update (one epoch over the rollout, minibatch 32)",
+        "",
+        f"Memoised frozen activations: {memo:.2f} s; recomputing the backbone per minibatch: {recompute:.2f} s "
+        f"(**{recompute / memo:.1f}x**).",
+        "",
+        "## Memory and load time",
+        "",
+        f"Peak resident memory of a training run: {peak:.0f} MiB. Model load: first run (GGUF conversion) "
+        f"{first_load:.1f} s, later runs {later_load:.1f} s (process start to a built policy).",
+    ]
+    write_report("bench_policy", lines, {"machine": machine(), "latency": latency,
+                                         "throughput_batch8": throughput,
+                                         "ppo_epoch_s": {"memoised": memo, "recompute": recompute},
+                                         "peak_rss_mib": peak, "load_s": {"first": first_load, "later": later_load},
+                                         "suffix_tokens": suffix_tokens})
+    env.close()
+
+
+if __name__ == "__main__":
+    main()
