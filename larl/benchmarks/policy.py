@@ -30,7 +30,8 @@ from larl.benchmarks.common import machine, summary_ms, write_report
 from larl.config import ACTION_KEEP
 from larl.env import LARLEnv
 from larl.policy.actor_critic import LLMActorCriticPolicy
-from larl.policy.backbone import load_model
+from larl.policy.backbone import load_model, reference_features
+from larl.state import decode
 
 
 def record_observations(n: int) -> tuple[LARLEnv, np.ndarray]:
@@ -72,15 +73,10 @@ def plain_decide(policy: LLMActorCriticPolicy, hf_model):
     extractor = policy.features_extractor
 
     def decide(chunk):
-        from larl.state import decode
-
+        prompts = [extractor.template.full(decode(row)) for row in chunk]
+        features = reference_features(hf_model, extractor.tokenizer, prompts)
         with torch.no_grad():
-            feats = []
-            for row in chunk:
-                ids = extractor.tokenizer(extractor.template.full(decode(row)), add_special_tokens=False,
-                                          return_tensors="pt")["input_ids"]
-                feats.append(hf_model.model(input_ids=ids).last_hidden_state[0, -1])
-            latent_pi, _ = policy.mlp_extractor(torch.stack(feats))
+            latent_pi, _ = policy.mlp_extractor(features)
             return torch.softmax(policy.action_net(latent_pi), -1)
     return decide
 
