@@ -5,7 +5,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 
-.PHONY: setup test lint bench bench-core bench-policy
+.PHONY: setup test lint bench bench-core bench-policy bench-sims sumo-networks eval-sumo eval-cross
 
 setup:
 	$(PYTHON) -m venv $(VENV)
@@ -21,10 +21,26 @@ test:
 lint:
 	$(VENV)/bin/ruff check larl tests
 
-bench: bench-core bench-policy
+bench: bench-core bench-policy bench-sims
 
 bench-core:
 	$(PY) -m larl.benchmarks.core
 
 bench-policy:
 	$(PY) -m larl.benchmarks.policy
+
+bench-sims:
+	$(PY) -m larl.benchmarks.simulators
+
+sumo-networks:  # rebuild sumo_scenarios/*.net.xml (committed; only needed after changing the road)
+	$(PY) sumo_scenarios/generate.py
+
+# EVAL_TRACKS=N: only the first N tracks per scenario (empty: the full protocols, eval/protocols.json)
+EVAL_TRACKS ?=
+EVAL_ARGS = $(if $(EVAL_TRACKS),--tracks $(EVAL_TRACKS),)
+
+eval-sumo:
+	$(PY) -m larl.compare_sims --sims sumo $(EVAL_ARGS)
+
+eval-cross:
+	$(PY) -m larl.compare_sims --sims highway sumo $(EVAL_ARGS)

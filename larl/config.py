@@ -107,6 +107,46 @@ def expected_vehicle_gap(density: float, lanes: int, speed: float = 22.5) -> flo
     return (12.0 + speed) / density * math.exp(-5.0 / 40.0 * lanes)
 
 
+# --- SUMO co-simulation (larl/sims/sumo.py, sumo_scenarios/) --------------------------------
+SUMO_LANE_COUNTS = (3, 4, 5)  # networks built by `make sumo-networks`
+HIGHWAY_SPEED_LIMIT = 30.0  # [m/s] highway-env's lane speed limit (highway-v0)
+INITIAL_SPEED_RANGE = (0.7 * HIGHWAY_SPEED_LIMIT, 0.8 * HIGHWAY_SPEED_LIMIT)  # [m/s] create_random's
+EGO_INITIAL_SPEED = 25.0  # [m/s] highway-v0's ego
+EGO_SPACING = 2.0  # [-] highway-v0's ``ego_spacing``
+
+
+@dataclass(frozen=True)
+class SumoConfig:
+    """SUMO road, background traffic and simulation options; defaults mirror highway-env."""
+
+    road_length: float = 10_000.0  # [m] as highway-env's straight road (≥ 60 s at 40 m/s many times over)
+    lane_speed_limit: float = HIGHWAY_SPEED_LIMIT  # [m/s]
+    edge_id: str = "highway"
+    # background vehicles: SUMO's IDM with highway-env's IDMVehicle parameters
+    accel: float = 3.0  # [m/s²] COMFORT_ACC_MAX
+    decel: float = 5.0  # [m/s²] -COMFORT_ACC_MIN
+    tau: float = 1.5  # [s] TIME_WANTED
+    min_gap: float = 10.0 - VEHICLE_LENGTH  # [m] bumper gap; highway-env's DISTANCE_WANTED 10 m is centre-to-centre
+    delta: float = 4.0  # [-] IDM acceleration exponent (highway-env draws it from U(3.5, 4.5))
+    emergency_decel: float = 9.0  # [m/s²] SUMO's default
+    lane_change_model: str = "LC2013"  # SUMO's own lane changing (highway-env: MOBIL)
+    lane_change_duration: float = 2.0  # [s] [choice] continuous lane changes (highway-env's take ~2 s);
+    # 0 = SUMO's instantaneous lane jump
+    sigma: float = 0.0  # [-] driver imperfection (dawdling) off, as highway-env's deterministic IDM
+    step_length: float = 0.05  # [s] [choice] SUMO's step: its clock counts whole milliseconds, so
+    # highway-env's 1/15 s would run as 0.067 s; 0.05 s divides Δt = 0.2 s exactly (4 sub-steps)
+    extra_args: tuple[str, ...] = ()  # further `sumo` command-line options
+
+    def __post_init__(self) -> None:
+        for key in ("road_length", "lane_speed_limit", "accel", "decel", "tau", "delta", "emergency_decel",
+                    "step_length"):
+            value = getattr(self, key)
+            if not math.isfinite(value) or value <= 0:
+                raise ValueError(f"SumoConfig.{key} must be a positive number, got {value!r}")
+        if self.min_gap < 0 or self.lane_change_duration < 0 or not 0 <= self.sigma <= 1:
+            raise ValueError(f"SumoConfig: min_gap and lane_change_duration must be >= 0 and sigma in [0, 1]: {self}")
+
+
 # --- reward (Section IV-A, Table I) ----------------------------------------------------------
 @dataclass(frozen=True)
 class RewardConfig:
@@ -222,7 +262,7 @@ class PlannerConfig:
 PLANNER_VARIANTS = ("slack", "less-slack", "hard")
 PLANNING_MODELS = ("bicycle-cog", "bicycle-rear")
 REWARDS = ("larl", "simple")
-SIMULATORS = ("highway",)
+SIMULATORS = ("highway", "sumo")
 
 
 def get_planner_config(variant: str = "slack", **overrides: object) -> PlannerConfig:

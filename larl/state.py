@@ -23,6 +23,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
+def lane_index(y: float, lane_width: float, lanes: int) -> int:
+    """Index of the lane containing lateral position ``y`` [m] (nearest centre), clamped to the road."""
+    return min(max(int(math.floor(y / lane_width + 0.5)), 0), lanes - 1)
+
+
 @dataclass(frozen=True)
 class VehicleState:
     x: float  # [m]
@@ -69,7 +74,7 @@ class TrafficState:
 
     def lane_of(self, y: float) -> int:
         """Lane index containing lateral position ``y`` [m], clamped to the road."""
-        return min(max(int(math.floor(y / self.lane_width + 0.5)), 0), self.lanes - 1)
+        return lane_index(y, self.lane_width, self.lanes)
 
     def leader(self, lane: int) -> VehicleState | None:
         """Nearest vehicle ahead of the ego (x_i > x_ego) whose centre lies in ``lane``."""

@@ -33,3 +33,11 @@ def test_ppo_run_checkpoints_resumes_and_changes_the_trainable_weights(tmp_path)
     assert progress["time/total_timesteps"].tolist() == [64, 128, 192, 256]
     assert "train/policy_gradient_loss" in progress and (out / "training_curve.png").is_file()
     assert len(list(out.glob("events.out.tfevents.*"))) >= 1
+
+
+def test_training_runs_on_sumo_with_parallel_processes(tmp_path):
+    out = tmp_path / "sumo"
+    main(["--sim", "sumo", "--scenario", "lane-4-density-2.0", "--vehicles-count", "10", "--timesteps", "64",
+          "--n-steps", "32", "--n-epochs", "1", "--n-envs", "2", "--out", str(out)])  # one libsumo per process
+    checkpoint = load_checkpoint(out / "checkpoints" / "last.pt")
+    assert checkpoint["num_timesteps"] == 64 and checkpoint["config"]["args"]["sim"] == "sumo"

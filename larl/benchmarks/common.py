@@ -33,23 +33,24 @@ def summary_ms(seconds: list[float]) -> dict[str, float]:
     return {"median_ms": float(np.median(values)), "p95_ms": float(np.percentile(values, 95)), "n": len(values)}
 
 
-def write_report(name: str, lines: list[str], data: dict) -> Path:
-    """Print ``lines`` and write them (Markdown) and ``data`` (JSON) under eval/results/.
+def write_report(name: str, lines: list[str], data: dict, results: Path = RESULTS,
+                 readme_file: Path | None = README) -> Path:
+    """Print ``lines`` and write them (Markdown) and ``data`` (JSON) under ``results``.
 
-    If README.md has a ``<!-- NAME:start -->`` … ``<!-- NAME:end -->`` block, the report
+    If ``readme_file`` has a ``<!-- NAME:start -->`` … ``<!-- NAME:end -->`` block, the report
     replaces its content, so the README quotes exactly what the command produced.
     """
-    RESULTS.mkdir(parents=True, exist_ok=True)
+    results.mkdir(parents=True, exist_ok=True)
     text = "\n".join(lines) + "\n"
     print(text)
-    (RESULTS / f"{name}.md").write_text(text)
-    (RESULTS / f"{name}.json").write_text(json.dumps(data, indent=2) + "\n")
+    (results / f"{name}.md").write_text(text)
+    (results / f"{name}.json").write_text(json.dumps(data, indent=2) + "\n")
     start, end = f"<!-- {name}:start -->", f"<!-- {name}:end -->"
-    if README.is_file():
-        readme = README.read_text()
+    if readme_file is not None and readme_file.is_file():
+        readme = readme_file.read_text()
         if start in readme and end in readme:
             head, rest = readme.split(start, 1)
             tail = rest.split(end, 1)[1]
             body = "\n".join(lines[1:]).strip()  # the report without its title
-            README.write_text(f"{head}{start}\n{body}\n{end}{tail}")
-    return RESULTS / f"{name}.md"
+            readme_file.write_text(f"{head}{start}\n{body}\n{end}{tail}")
+    return results / f"{name}.md"

@@ -16,4 +16,8 @@ def make_simulator(name: str, scenario: ScenarioConfig, control_limits: tuple[fl
         from larl.sims.highway import HighwaySimulator
 
         return HighwaySimulator(scenario, control_limits)
+    if name == "sumo":
+        from larl.sims.sumo import SumoSimulator
+
+        return SumoSimulator(scenario, control_limits)
     raise ValueError(f"unknown simulator {name!r}; known: {', '.join(SIMULATORS)}")

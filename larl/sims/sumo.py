@@ -1,0 +1,251 @@
+"""SUMO backend (libsumo): the ego driven by physical ``Control`` inputs among SUMO traffic.
+
+Border conversions (SUMO → larl), all in :meth:`SumoSimulator._vehicle_state` / ``_ego_pose``:
+
+- SUMO's lane 0 is the **rightmost**; larl's lane ``i`` is SUMO's ``lanes − 1 − i``.
+- SUMO's y axis points left (north of an eastbound road); larl's points right:
+  ``y = y_left − y_sumo`` with ``y_left`` the SUMO y of the leftmost lane's centre.
+- ``getPosition`` is the front-bumper centre; larl uses body centres (``± L/2`` along the heading).
+- SUMO's angle is navigational (degrees, 0 = north, clockwise): ``heading = radians(angle − 90)``.
+
+The ego is externally controlled: the adapter integrates highway-env's kinematic model
+(:func:`larl.vehicle_model.integrate`, ``bicycle-cog``) over each SUMO step (0.05 s: SUMO's clock
+counts milliseconds, so highway-env's 1/15 s is not available; 4 Euler sub-steps per Δt instead
+of highway-env's 3, which moves a 5-s constant-steering manoeuvre by < 0.3 m), places
+the ego with ``moveToXY(keepRoute=2)`` at an explicit angle and sets its speed; SUMO's speed and
+lane-change safety for the ego are off, and the background traffic (IDM + LC2013,
+:class:`larl.config.SumoConfig`) reacts to it as to any SUMO vehicle. The ego's velocity comes
+from the adapter's own state (SUMO's getters are meaningless after ``moveToXY``).
+
+Collisions: SUMO only sees vehicles that overlap within one lane, so after every sub-step the
+adapter also tests the ego's body against every nearby vehicle's (:func:`larl.geometry.bodies_overlap`,
+highway-env's separating-axis test), besides SUMO's own collision list (``--collision.mingap-factor
+0``, action ``warn`` so the simulation keeps running). Off-road = the ego's centre beyond the outer
+lane edges (highway-env's ``on_road``). Teleporting is disabled.
+
+Initial traffic is highway-env's exactly (:func:`larl.sims.placement.initial_traffic`): the same
+seed gives the same vehicles, lanes and speeds in both simulators; every vehicle is inserted at
+t = 0 with insertion checks off, and a reset fails loudly if any is missing. Background vehicles
+keep their initial speed as desired speed (highway-env's IDM target speed).
+
+libsumo runs one simulation per process: one ``SumoSimulator`` at a time per process (a second
+raises), reloaded between episodes with the episode's ``--seed``; run several in parallel with
+processes. Always headless.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import weakref
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from larl.config import VEHICLE_LENGTH, VEHICLE_WIDTH, ScenarioConfig, SumoConfig
+from larl.geometry import bodies_overlap
+from larl.sims.placement import PlacedVehicle, initial_traffic
+from larl.state import Control, StepResult, TrafficState, VehicleState, lane_index
+from larl.vehicle_model import integrate
+
+NETWORK_DIR = Path(__file__).resolve().parents[2] / "sumo_scenarios"
+EGO_ID = "ego"
+EGO_MAX_SPEED = 40.0  # [m/s] highway-env's Vehicle.MAX_SPEED
+
+_owner: weakref.ref | None = None  # the SumoSimulator holding this process's libsumo simulation
+
+
+def _libsumo():
+    try:
+        import libsumo
+    except ImportError as error:  # pragma: no cover - depends on the installation
+        raise ImportError("SUMO is not installed: `pip install eclipse-sumo libsumo sumolib` "
+                          "(`make setup` does this)") from error
+    return libsumo
+
+
+def network_path(lanes: int, directory: Path = NETWORK_DIR) -> Path:
+    """The committed ``.net.xml`` for a ``lanes``-lane highway; a clear error if it is missing."""
+    path = Path(directory) / f"highway-{lanes}-lanes.net.xml"
+    if not path.is_file():
+        raise FileNotFoundError(f"no SUMO network for {lanes} lanes at {path}; "
+                                "build it with `make sumo-networks` (sumo_scenarios/generate.py)")
+    return path
+
+
+def route_xml(traffic: list[PlacedVehicle], lanes: int, config: SumoConfig) -> str:
+    """The episode's vehicle types and vehicles (ego first), all departing at t = 0."""
+    background = (f'<vType id="background" carFollowModel="IDM" accel="{config.accel}" decel="{config.decel}" '
+                  f'tau="{config.tau}" minGap="{config.min_gap}" delta="{config.delta}" '
+                  f'emergencyDecel="{config.emergency_decel}" sigma="{config.sigma}" speedDev="0" '
+                  f'laneChangeModel={quoteattr(config.lane_change_model)} length="{VEHICLE_LENGTH}" '
+                  f'width="{VEHICLE_WIDTH}" maxSpeed="{EGO_MAX_SPEED}"/>')
+    ego_type = (f'<vType id="ego" length="{VEHICLE_LENGTH}" width="{VEHICLE_WIDTH}" maxSpeed="{EGO_MAX_SPEED}" '
+                f'accel="{config.accel}" decel="{config.decel}" speedDev="0"/>')
+    route = f'<route id="r" edges={quoteattr(config.edge_id)}/>'
+    rows = ["<routes>", f"    {background}", f"    {ego_type}", f"    {route}"]
+    for index, vehicle in enumerate(traffic):
+        vid, vtype = (EGO_ID, "ego") if index == 0 else (str(index), "background")
+        speed_factor = "" if index == 0 else f' speedFactor="{vehicle.speed / config.lane_speed_limit!r}"'
+        rows.append(f'    <vehicle id="{vid}" type="{vtype}" route="r" depart="0" '
+                    f'departLane="{lanes - 1 - vehicle.lane}" '
+                    f'departPos="{vehicle.x + VEHICLE_LENGTH / 2.0!r}" departSpeed="{vehicle.speed!r}"{speed_factor} '
+                    'insertionChecks="none"/>')
+    rows.append("</routes>")
+    return "\n".join(rows) + "\n"
+
+
+class SumoSimulator:
+    """One SUMO episode at a time; see the module docstring for conventions."""
+
+    def __init__(self, scenario: ScenarioConfig, control_limits: tuple[float, float, float],
+                 config: SumoConfig | None = None, network_dir: Path = NETWORK_DIR) -> None:
+        self.traci = _libsumo()
+        self.scenario = scenario
+        self.config = config or SumoConfig()
+        a_min, a_max, steer_max = control_limits
+        if not (a_min < 0 < a_max and steer_max > 0):
+            raise ValueError(f"control limits {control_limits} must satisfy a_min < 0 < a_max, steer_max > 0")
+        self.accel_range = (float(a_min), float(a_max))
+        self.steer_range = (-float(steer_max), float(steer_max))
+        self.network = network_path(scenario.lanes, network_dir)
+        self.substeps = round(scenario.dt / self.config.step_length)
+        step_ms = self.config.step_length * 1000.0
+        exact = math.isclose(self.substeps * self.config.step_length, scenario.dt)
+        if not (exact and math.isclose(step_ms, round(step_ms))):
+            raise ValueError(f"SUMO step {self.config.step_length} s must be whole milliseconds and divide the "
+                             f"control step {scenario.dt} s")
+        self._workdir = tempfile.TemporaryDirectory(prefix="larl-sumo-")
+        self._routes = Path(self._workdir.name) / "episode.rou.xml"
+        self._running = False
+        self._ego = np.zeros(4)  # (x, y, v, ψ) in larl's axes
+        self._steering = 0.0
+        self._time_origin = 0.0
+        self._y_left = 0.0
+
+    # ------------------------------------------------------------------ protocol
+    def reset(self, seed: int | None = None) -> TrafficState:
+        seed = self.scenario.seed if seed is None else seed
+        if seed is None:
+            seed = int(np.random.SeedSequence().entropy % (2**31 - 1))
+        traffic = initial_traffic(self.scenario, int(seed))
+        self._routes.write_text(route_xml(traffic, self.scenario.lanes, self.config))
+        args = ["-n", str(self.network), "-r", str(self._routes), "--seed", str(int(seed)),
+                "--step-length", repr(self.config.step_length),
+                "--collision.mingap-factor", "0", "--collision.action", "warn", "--collision.check-junctions", "true",
+                "--time-to-teleport", "-1", "--lanechange.duration", repr(self.config.lane_change_duration),
+                "--no-step-log", "true", "--no-warnings", "true", "--duration-log.disable", "true",
+                *self.config.extra_args]
+        self._start(args)
+        traci = self.traci
+        traci.simulationStep()  # inserts every vehicle at its depart position
+        missing = {EGO_ID, *map(str, range(1, len(traffic)))} - set(traci.vehicle.getIDList())
+        if missing:
+            raise RuntimeError(f"SUMO did not insert {len(missing)} of {len(traffic)} vehicles "
+                               f"(e.g. {sorted(missing)[:5]}); the scenario cannot start as placed")
+        traci.vehicle.setSpeedMode(EGO_ID, 0)
+        traci.vehicle.setLaneChangeMode(EGO_ID, 0)
+        self._check_network()
+        ego = traffic[0]
+        self._ego = np.array([ego.x, ego.lane * self.scenario.lane_width, ego.speed, 0.0])
+        self._steering = 0.0
+        self._time_origin = traci.simulation.getTime()
+        return self.state()
+
+    def step(self, control: Control) -> StepResult:
+        acceleration, steering = float(control.acceleration), float(control.steering)
+        if not (math.isfinite(acceleration) and math.isfinite(steering)):
+            raise ValueError(f"non-finite control {control}")
+        if not self._running:
+            raise RuntimeError("call reset() before step()")
+        clipped_a = min(max(acceleration, self.accel_range[0]), self.accel_range[1])
+        clipped_s = min(max(steering, self.steer_range[0]), self.steer_range[1])
+        self._steering = clipped_s
+        collision = False
+        for _ in range(self.substeps):
+            self._ego = integrate("bicycle-cog", self._ego, (clipped_a, clipped_s), self.config.step_length, 1,
+                                  VEHICLE_LENGTH)
+            self._place_ego()
+            self.traci.simulationStep()
+            collision = collision or self._ego_collides()
+        state = self.state()
+        half = self.scenario.lane_width / 2.0
+        offroad = not (-half <= state.ego.y <= (self.scenario.lanes - 1) * self.scenario.lane_width + half)
+        return StepResult(state=state, collision=collision, offroad=offroad,
+                          info={"control_clipped": (clipped_a, clipped_s) != (acceleration, steering)})
+
+    def close(self) -> None:
+        global _owner
+        if self._running:
+            self.traci.close()
+            self._running = False
+            _owner = None
+        self._workdir.cleanup()
+
+    # ------------------------------------------------------------------ libsumo lifecycle
+    def _start(self, args: list[str]) -> None:
+        global _owner
+        if self._running:
+            self.traci.load(args)
+            return
+        holder = _owner() if _owner is not None else None
+        if holder is not None:
+            raise RuntimeError("libsumo runs one simulation per process and another SumoSimulator holds it; "
+                               "close() that one first, or run this one in another process")
+        if _owner is not None:  # its holder was garbage-collected without close()
+            self.traci.close()
+        self.traci.start(["sumo", *args])
+        self._running = True
+        _owner = weakref.ref(self)
+
+    def _check_network(self) -> None:
+        lanes = self.traci.edge.getLaneNumber(self.config.edge_id)
+        width = self.traci.lane.getWidth(f"{self.config.edge_id}_0")
+        if lanes != self.scenario.lanes or not math.isclose(width, self.scenario.lane_width):
+            raise ValueError(f"{self.network.name} has {lanes} lanes of {width} m; scenario "
+                             f"{self.scenario.name!r} needs {self.scenario.lanes} of {self.scenario.lane_width} m")
+        self._y_left = self.traci.lane.getShape(f"{self.config.edge_id}_{lanes - 1}")[0][1]
+
+    # ------------------------------------------------------------------ conversion
+    def _place_ego(self) -> None:
+        x, y, speed, heading = self._ego
+        half = VEHICLE_LENGTH / 2.0
+        front_x, front_y = x + half * math.cos(heading), y + half * math.sin(heading)
+        self.traci.vehicle.setSpeed(EGO_ID, max(float(speed), 0.0))
+        self.traci.vehicle.moveToXY(EGO_ID, "", -1, front_x, self._y_left - front_y, math.degrees(heading) + 90.0,
+                                    keepRoute=2)
+
+    def _ego_state(self) -> VehicleState:
+        x, y, speed, heading = (float(v) for v in self._ego)
+        direction = heading + math.atan(0.5 * math.tan(self._steering))
+        lane = lane_index(y, self.scenario.lane_width, self.scenario.lanes)
+        return VehicleState(x=x, y=y, vx=speed * math.cos(direction), vy=speed * math.sin(direction),
+                            heading=heading, lane=lane, length=VEHICLE_LENGTH, width=VEHICLE_WIDTH, id=0)
+
+    def _vehicle_state(self, vid: str) -> VehicleState:
+        vehicle = self.traci.vehicle
+        front_x, front_y = vehicle.getPosition(vid)
+        heading = math.radians(vehicle.getAngle(vid) - 90.0)
+        length, speed = vehicle.getLength(vid), vehicle.getSpeed(vid)
+        x = front_x - length / 2.0 * math.cos(heading)
+        y = (self._y_left - front_y) - length / 2.0 * math.sin(heading)
+        return VehicleState(x=x, y=y, vx=speed * math.cos(heading), vy=speed * math.sin(heading), heading=heading,
+                            lane=self.scenario.lanes - 1 - vehicle.getLaneIndex(vid), length=length,
+                            width=vehicle.getWidth(vid), id=int(vid))
+
+    def _others(self) -> tuple[VehicleState, ...]:
+        return tuple(self._vehicle_state(vid) for vid in self.traci.vehicle.getIDList() if vid != EGO_ID)
+
+    def _ego_collides(self) -> bool:
+        if EGO_ID in self.traci.simulation.getCollidingVehiclesIDList():
+            return True
+        ego = self._ego_state()
+        return any(bodies_overlap(ego, other) for other in self._others())
+
+    def state(self) -> TrafficState:
+        """The current scene as a ``TrafficState`` (target lane = the ego's lane)."""
+        ego = self._ego_state()
+        return TrafficState(ego=ego, others=self._others(), lanes=self.scenario.lanes,
+                            lane_width=self.scenario.lane_width,
+                            time=float(self.traci.simulation.getTime() - self._time_origin), target_lane=ego.lane)
