@@ -128,3 +128,24 @@ def test_checkpoint_round_trip_and_bad_checkpoints(env, policy, tmp_path):
     two_layers["features_extractor.backbone.trainable.1.down"] = torch.zeros(1)
     with pytest.raises(ValueError, match="does not match"):
         policy.load_trainable_state_dict(two_layers)
+
+
+def test_trained_policy_decides_the_same_in_bf16_as_in_fp32():
+    from larl.evaluate import DEFAULT_CHECKPOINT
+
+    env = LARLEnv("lane-4-density-2.0", simulator="sumo")  # real states, cheaply
+    try:
+        obs, _ = env.reset(seed=3)
+        states = [obs]
+        for _ in range(11):
+            obs, *_ = env.step(1)
+            states.append(obs)
+        fast = load_policy(DEFAULT_CHECKPOINT, env.observation_space, env.action_space)
+        exact = load_policy(DEFAULT_CHECKPOINT, env.observation_space, env.action_space, dtype="float32")
+    finally:
+        env.close()
+    batch = np.asarray(states, dtype=np.float32)
+    p16, p32 = fast.action_probabilities(batch), exact.action_probabilities(batch)
+    np.testing.assert_allclose(p16, p32, atol=0.05)  # the stated tolerance of the bf16 path (measured: ~0.03)
+    clear = np.sort(p32, axis=1)[:, -1] - np.sort(p32, axis=1)[:, -2] > 0.1
+    assert (p16.argmax(1) == p32.argmax(1))[clear].all()

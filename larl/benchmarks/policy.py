@@ -4,10 +4,13 @@ All on real observations recorded from ``lane-4-density-2.0`` (lane keep), in on
 
 - decision latency, batch 1, observation → action probabilities, for each optimisation step:
   the plain Hugging Face fp32 forward of the whole prompt (baseline), the lean fp32 layers with
-  the prefix cache, the same in bf16, and bf16 with pre-packed weights (larl's default);
+  the prefix cache, the same in bf16, and bf16 with pre-packed weights (larl's default); where
+  the default's time goes, and its floor (the frozen layers on a one-token suffix);
 - throughput at batch 8;
 - one PPO epoch over a 256-sample rollout with memoised frozen activations vs recomputing the
   whole backbone for every minibatch;
+- end-to-end training throughput on highway-env and on SUMO, with the shares of the simulator,
+  the planner and the model;
 - peak resident memory of a short training run, and model load times (conversion, later runs).
 
 Writes ``eval/results/bench_policy.{md,json}`` and the README block.
@@ -22,9 +25,11 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
+from stable_baselines3.common.callbacks import BaseCallback
 
 from larl.benchmarks.common import machine, summary_ms, write_report
 from larl.config import ACTION_KEEP
@@ -81,6 +86,30 @@ def plain_decide(policy: LLMActorCriticPolicy, hf_model):
     return decide
 
 
+def decision_parts(policy: LLMActorCriticPolicy, observations: np.ndarray) -> dict[str, dict[str, float]]:
+    """Where a batch-1 decision goes: prompt + tokenizer, frozen layers, trainable top layer, heads;
+    and the frozen layers on a one-token suffix (this design's floor on the machine)."""
+    extractor, backbone = policy.features_extractor, policy.features_extractor.backbone
+    parts: dict[str, list[float]] = {"prompt + tokenizer": [], "frozen layers": [], "trainable top layer": [],
+                                     "heads": [], "frozen layers, 1-token suffix (floor)": []}
+    with torch.no_grad():
+        for i in range(len(observations)):
+            t0 = time.perf_counter()
+            ids, last = extractor.suffix_ids(observations[i:i + 1])
+            t1 = time.perf_counter()
+            hidden = backbone.frozen_forward(ids)
+            t2 = time.perf_counter()
+            features = backbone.top_forward(hidden, last)
+            t3 = time.perf_counter()
+            torch.softmax(policy.action_net(policy.mlp_extractor(features)[0]), -1)
+            t4 = time.perf_counter()
+            backbone.frozen_forward(ids[:, :1])
+            t5 = time.perf_counter()
+            for name, seconds in zip(parts, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4), strict=True):
+                parts[name].append(seconds)
+    return {name: summary_ms(times) for name, times in parts.items()}
+
+
 def ppo_epoch_seconds(policy: LLMActorCriticPolicy, observations: np.ndarray, memoised: bool) -> float:
     """One PPO-style epoch (forward + backward of evaluate_actions, batch 32) over the samples."""
     obs = torch.as_tensor(observations)
@@ -100,6 +129,51 @@ def ppo_epoch_seconds(policy: LLMActorCriticPolicy, observations: np.ndarray, me
         policy.optimizer.step()
     policy.set_training_mode(False)
     return time.perf_counter() - start
+
+
+class _TrainingClock(BaseCallback):
+    """Wall time of rollouts (and within them, of the simulator and the planner) during learn()."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.rollout = self.simulator = self.planner = 0.0
+        self._start = 0.0
+
+    def _on_rollout_start(self) -> None:
+        self._start = time.perf_counter()
+
+    def _on_step(self) -> bool:
+        timing = self.training_env.envs[0].unwrapped.last_timing
+        self.simulator += timing["simulator"]
+        self.planner += timing["planner"]
+        return True
+
+    def _on_rollout_end(self) -> None:
+        self.rollout += time.perf_counter() - self._start
+
+
+def training_throughput(sim: str, steps: int) -> dict[str, float]:
+    """End-to-end PPO training (one env, the paper's batch and epochs, 128-step rollouts) in env
+    steps per second, and the shares of wall time: simulator, planner, model (policy calls during
+    rollouts and the PPO updates), the rest (env bookkeeping, reward, SB3)."""
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from larl.train import TrainArgs, build_model
+
+    with tempfile.TemporaryDirectory() as out:
+        args = TrainArgs(sim=sim, timesteps=steps, n_steps=128, out=out)
+        env = DummyVecEnv([lambda: Monitor(LARLEnv(args.scenario, simulator=sim))])
+        model = build_model(args, env, Path(out))
+        clock = _TrainingClock()
+        start = time.perf_counter()
+        model.learn(total_timesteps=steps, callback=clock)
+        total = time.perf_counter() - start
+        env.close()
+    update = total - clock.rollout
+    model_time = update + clock.rollout - clock.simulator - clock.planner
+    return {"steps_per_s": steps / total, "simulator": clock.simulator / total, "planner": clock.planner / total,
+            "model": model_time / total, "ppo_update": update / total, "total_s": total}
 
 
 def training_peak_rss_mib(steps: int) -> float:
@@ -147,6 +221,7 @@ def main() -> None:
         "lean bf16, prefix cached, packed weights (default)": time_decisions(fresh(fast), observations, 1),
     }
     latency = {name: summary_ms(t) for name, t in variants.items()}
+    parts = decision_parts(fast, observations)
     batch8 = time_decisions(fresh(fast), observations, 8)
     throughput = 8 / float(np.median(batch8))
     suffix_tokens = [int(fast.features_extractor.suffix_ids(observations[i:i + 1])[0].shape[1])
@@ -154,6 +229,7 @@ def main() -> None:
     memo = ppo_epoch_seconds(fast, observations, memoised=True)
     recompute = ppo_epoch_seconds(fast, observations, memoised=False)
     peak = training_peak_rss_mib(64)
+    training = {sim: training_throughput(sim, 256) for sim in ("highway", "sumo")}
     first_load, later_load = load_seconds()
 
     baseline = latency["plain fp32, whole prompt (Hugging Face)"]["median_ms"]
@@ -177,20 +253,34 @@ def main() -> None:
         f"fp32 forward (target ≤ 30 ms and ≥ 10x: {verdict}).",
         f"Throughput at batch 8: {throughput:.1f} decisions/s.",
         "",
+        "Where the default path's time goes (medians, batch 1):",
+        "",
+        "| part | median [ms] |",
+        "|---|---|",
+        *[f"| {name} | {r['median_ms']:.1f} |" for name, r in parts.items()],
+        "",
         "## PPO update (one epoch over the rollout, minibatch 32)",
         "",
         f"Memoised frozen activations: {memo:.2f} s; recomputing the backbone per minibatch: {recompute:.2f} s "
         f"(**{recompute / memo:.1f}x**).",
+        "",
+        "## End-to-end training (`lane-4-density-2.0`, one env, 256 steps, rollouts of 128, 10 epochs)",
+        "",
+        "| simulator | env steps/s | simulator | planner | model (decisions + PPO updates) | of which PPO updates |",
+        "|---|---|---|---|---|---|",
+        *[f"| {sim} | {r['steps_per_s']:.1f} | {r['simulator']:.0%} | {r['planner']:.0%} | {r['model']:.0%} | "
+          f"{r['ppo_update']:.0%} |" for sim, r in training.items()],
         "",
         "## Memory and load time",
         "",
         f"Peak resident memory of a training run: {peak:.0f} MiB. Model load: first run (GGUF conversion) "
         f"{first_load:.1f} s, later runs {later_load:.1f} s (process start to a built policy).",
     ]
-    write_report("bench_policy", lines, {"machine": machine(), "latency": latency,
+    write_report("bench_policy", lines, {"machine": machine(), "latency": latency, "parts": parts,
                                          "throughput_batch8": throughput,
                                          "ppo_epoch_s": {"memoised": memo, "recompute": recompute},
-                                         "peak_rss_mib": peak, "load_s": {"first": first_load, "later": later_load},
+                                         "training": training, "peak_rss_mib": peak,
+                                         "load_s": {"first": first_load, "later": later_load},
                                          "suffix_tokens": suffix_tokens})
     env.close()
 

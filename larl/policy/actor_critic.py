@@ -132,8 +132,10 @@ class LLMActorCriticPolicy(ActorCriticPolicy):
             return self.get_distribution(obs).distribution.probs.numpy()
 
 
-def load_policy(path, observation_space: spaces.Box, action_space: spaces.Discrete) -> LLMActorCriticPolicy:
-    """Rebuild a trained policy from a larl checkpoint (inference mode).
+def load_policy(path, observation_space: spaces.Box, action_space: spaces.Discrete,
+                dtype: str | None = None) -> LLMActorCriticPolicy:
+    """Rebuild a trained policy from a larl checkpoint (inference mode); ``dtype`` overrides the
+    frozen layers' dtype it was trained with.
 
     A checkpoint for another observation layout, or one whose parameters do not fit the
     policy it describes, is a ``ValueError`` naming the mismatch.
@@ -145,8 +147,8 @@ def load_policy(path, observation_space: spaces.Box, action_space: spaces.Discre
     if checkpoint["observation_dim"] != expected:
         raise ValueError(f"{path} was trained on observations of size {checkpoint['observation_dim']}, "
                          f"this environment produces {expected}")
-    policy = LLMActorCriticPolicy(observation_space, action_space, lambda _: 0.0,
-                                  **checkpoint["config"]["policy_kwargs"])
+    kwargs = dict(checkpoint["config"]["policy_kwargs"], **({"dtype": dtype} if dtype else {}))
+    policy = LLMActorCriticPolicy(observation_space, action_space, lambda _: 0.0, **kwargs)
     policy.load_trainable_state_dict(checkpoint["trainable"])
     policy.set_training_mode(False)
     return policy

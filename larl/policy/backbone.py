@@ -106,12 +106,15 @@ class Backbone(nn.Module):
             self.prefix_kv.append(kv)
         self.prefix_hidden = x
 
-    def _suffix_mask(self, t: int) -> torch.Tensor:
-        """(T, P + T): every suffix query sees the whole prefix and the suffix causally."""
+    def _suffix_mask(self, t: int, dtype: torch.dtype = torch.float32) -> torch.Tensor:
+        """(T, P + T) additive mask: every suffix query sees the whole prefix and the suffix causally.
+
+        Additive (0 / −inf in the attention's dtype) rather than boolean: SDPA would otherwise
+        convert a boolean mask in every layer (~15 % of a decision)."""
         p = self.prefix_len
-        allowed = torch.ones(t, p + t, dtype=torch.bool)
-        allowed[:, p:] = torch.tril(torch.ones(t, t, dtype=torch.bool))
-        return allowed
+        mask = torch.zeros(t, p + t, dtype=dtype)
+        mask[:, p:] = torch.triu(torch.full((t, t), float("-inf"), dtype=dtype), diagonal=1)
+        return mask
 
     @torch.no_grad()
     def frozen_forward(self, ids: torch.Tensor) -> torch.Tensor:
@@ -121,7 +124,7 @@ class Backbone(nn.Module):
         p, t = self.prefix_len, ids.shape[1]
         x = self.embed(ids)
         cos, sin = self.cos[p:p + t].to(x.dtype), self.sin[p:p + t].to(x.dtype)
-        mask = self._suffix_mask(t)
+        mask = self._suffix_mask(t, x.dtype)
         for block, past in zip(self.frozen, self.prefix_kv, strict=True):
             x, _ = block(x, cos, sin, past, mask)
         return x

@@ -14,9 +14,8 @@ from torch import nn
 
 
 def rms_norm(x: torch.Tensor, weight: torch.Tensor, eps: float) -> torch.Tensor:
-    """Llama's RMSNorm, computed in fp32 and returned in ``x``'s dtype."""
-    xf = x.float()
-    return (xf * torch.rsqrt(xf.pow(2).mean(-1, keepdim=True) + eps)).to(x.dtype) * weight
+    """Llama's RMSNorm, computed in fp32 and returned in ``x``'s dtype (as Hugging Face's)."""
+    return F.rms_norm(x.float(), (x.shape[-1],), None, eps).to(x.dtype) * weight
 
 
 def rotary_tables(head_dim: int, theta: float, positions: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -91,6 +90,7 @@ class LlamaBlock(nn.Module):
         return apply_rotary(k, cos, sin), v
 
     def _finish(self, x: torch.Tensor, attended: torch.Tensor) -> torch.Tensor:
+        """Output projection + residual, then the SwiGLU MLP + residual."""
         b, _, t, _ = attended.shape
         x = x + self._linear(attended.transpose(1, 2).reshape(b, t, -1), "o")
         gate, up = self._linear(rms_norm(x, self.post_norm, self.eps), "gate_up").chunk(2, dim=-1)
@@ -100,8 +100,8 @@ class LlamaBlock(nn.Module):
                 mask: torch.Tensor | None = None) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
         """Full layer on ``x`` (B, T, D) after cached ``past`` keys/values (1 or B, H_kv, P, d).
 
-        ``mask`` (T, P + T) is True where a query may attend; without it attention is causal
-        with no past. Returns the output and this call's (keys, values).
+        ``mask`` (T, P + T) is added to the attention scores (0 where a query may attend, −inf
+        where not); without it attention is causal with no past. Returns the output and this call's (keys, values).
         """
         q_size, kv_size, _ = self._sizes
         qk, v = self._linear(rms_norm(x, self.input_norm, self.eps), "qkv").split([q_size + kv_size, kv_size], dim=-1)
