@@ -241,7 +241,15 @@ class SumoSimulator:
         if EGO_ID in self.traci.simulation.getCollidingVehiclesIDList():
             return True
         ego = self._ego_state()
-        return any(bodies_overlap(ego, other) for other in self._others())
+        reach = 2.0 * VEHICLE_LENGTH  # farther front bumpers cannot belong to an overlapping body
+        for vid in self.traci.vehicle.getIDList():
+            if vid == EGO_ID:
+                continue
+            front_x, front_y = self.traci.vehicle.getPosition(vid)
+            if abs(front_x - ego.x) < reach and abs(self._y_left - front_y - ego.y) < reach:
+                if bodies_overlap(ego, self._vehicle_state(vid)):
+                    return True
+        return False
 
     def state(self) -> TrafficState:
         """The current scene as a ``TrafficState`` (target lane = the ego's lane)."""
