@@ -1,89 +1,426 @@
-"""Drive evaluation tracks with a decider: ``python -m larl.evaluate --decider larl --scenario lane-4-density-2.0``.
+"""Evaluate a decider on the paper's protocols: ``python -m larl.evaluate --sim highway --decider larl``.
 
-A minimal runner (the full evaluation harness with the paper's metrics, protocols and tables
-is its own milestone): each track is one seeded episode; it prints, per track, success (no
-collision and no unsolvable step), steps, progress and average speed, then the success rate.
+Each track is one seeded episode (seeds from ``eval/protocols.json``, the same for every decider
+and simulator). Every step is logged (:mod:`larl.metrics`); each finished track is written at
+once, atomically, to ``<out>/tracks/<scenario>/<track>.json.gz`` (its metrics and its whole step
+log), so an interrupted run resumes and skips finished tracks. ``<out>/config.json`` holds what
+determines the outcome (simulator, decider, checkpoint digest, planner, SUMO settings, duration);
+a directory made under another configuration is refused and nothing in it is overwritten.
 
-Deciders: ``larl`` (the LLM actor-critic from ``--checkpoint``, default: the committed one,
-greedy actions) and ``keep`` (constant lane keep).
+Tracks run in ``--workers`` processes (or as Ray tasks with ``--backend ray``); within a process
+``--batch`` tracks of one scenario drive in lock-step so the LLM decides them in one batched call
+(SUMO: one track at a time per process, libsumo's limit). ``--video K`` drives track K of the
+scenario once more and writes a GIF (or MP4) and a snapshot strip of it (:mod:`larl.render`).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import gzip
+import hashlib
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass
 from pathlib import Path
+from queue import Empty
 
 import numpy as np
 from tqdm import tqdm
 
-from larl.config import ACTION_KEEP
-from larl.env import LARLEnv
+from larl.config import SIMULATORS, SumoConfig, get_planner_config, get_scenario
+from larl.deciders import DECIDERS, make_decider
+from larl.metrics import step_record, track_metrics
+from larl.protocols import all_seeds, default_tracks, get_protocol, protocol_names
 
-DEFAULT_CHECKPOINT = Path(__file__).resolve().parents[1] / "eval" / "checkpoints" / "larl-lane-4-density-2.0" \
-    / "checkpoints" / "last.pt"
-DECIDERS = ("larl", "keep")
-
-
-def make_decider(name: str, env: LARLEnv, checkpoint: Path):
-    """A function observation → action for the named decider."""
-    if name == "keep":
-        return lambda obs: ACTION_KEEP
-    if name == "larl":
-        from larl.policy.actor_critic import load_policy
-
-        policy = load_policy(checkpoint, env.observation_space, env.action_space)
-
-        def decide(obs: np.ndarray) -> int:
-            policy.clear_cache()
-            return int(np.argmax(policy.action_probabilities(obs[None])[0]))
-        return decide
-    raise ValueError(f"unknown decider {name!r}; known: {', '.join(DECIDERS)}")
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_CHECKPOINT = ROOT / "eval" / "checkpoints" / "larl-lane-4-density-2.0" / "checkpoints" / "last.pt"
+RUNS = ROOT / "eval" / "results" / "runs"
+METRICS_VERSION = 1  # bump when larl.metrics changes meaning: old run directories are then refused
 
 
-def run_track(env: LARLEnv, decide, seed: int) -> dict:
-    obs, _ = env.reset(seed=seed)
-    steps = unsolvable = 0
-    speeds, start_x = [], env.state.ego.x
-    collision = False
-    done = False
-    while not done:
-        obs, _, terminated, truncated, info = env.step(decide(obs))
-        steps += 1
-        unsolvable += info["unsolvable"]
-        speeds.append(info["speed"])
-        collision = collision or info["collision"]
-        done = terminated or truncated
-    return {"seed": seed, "success": not collision and unsolvable == 0, "collision": collision,
-            "unsolvable_steps": unsolvable, "steps": steps, "progress_m": env.state.ego.x - start_x,
-            "avg_speed": float(np.mean(speeds))}
+@dataclass(frozen=True)
+class Track:
+    scenario: str
+    index: int  # track i of its scenario
+    seed: int
 
 
-def main(argv: list[str] | None = None) -> list[dict]:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--decider", default="larl", choices=DECIDERS)
-    parser.add_argument("--checkpoint", type=Path, default=DEFAULT_CHECKPOINT)
-    parser.add_argument("--scenario", default="lane-4-density-2.0")
-    parser.add_argument("--sim", default="highway")
-    parser.add_argument("--planner", default="slack")
-    parser.add_argument("--tracks", type=int, default=1)
-    parser.add_argument("--seed", type=int, default=0, help="seed of the first track; track i uses seed + i")
-    args = parser.parse_args(argv)
-    if args.tracks < 1:
-        parser.error(f"--tracks must be >= 1, got {args.tracks}")
-    env = LARLEnv(args.scenario, simulator=args.sim, planner=args.planner)
-    decide = make_decider(args.decider, env, args.checkpoint)
-    results = []
-    bar = tqdm(range(args.seed, args.seed + args.tracks), desc=f"{args.decider} on {args.scenario}")
-    for seed in bar:
-        results.append(run_track(env, decide, seed))
-        bar.set_postfix(success=f"{np.mean([r['success'] for r in results]):.0%}")
-    env.close()
-    for r in results:
-        print(f"seed {r['seed']}: {'success' if r['success'] else 'failure'}, {r['steps']} steps, "
-              f"progress {r['progress_m']:.0f} m, avg speed {r['avg_speed']:.1f} m/s, "
-              f"collision {r['collision']}, unsolvable steps {r['unsolvable_steps']}")
-    print(f"success rate: {np.mean([r['success'] for r in results]):.1%} over {len(results)} tracks")
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything a worker needs to drive tracks (plain data: it travels to processes and Ray)."""
+
+    sim: str
+    decider: str
+    checkpoint: str | None
+    planner: str
+    duration: float | None  # [s] override of the scenarios' durations (None: the paper's)
+
+    def env(self, scenario: str):
+        from larl.env import LARLEnv
+
+        overrides = {} if self.duration is None else {"duration": self.duration}
+        return LARLEnv(scenario, simulator=self.sim, planner=self.planner, **overrides)
+
+
+def file_digest(path: Path) -> str:
+    """First 16 hex digits of the file's SHA-256; a clear error if it is missing."""
+    if not Path(path).is_file():
+        raise FileNotFoundError(f"no checkpoint at {path}")
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+
+
+def run_config(spec: RunSpec) -> dict:
+    """What determines a track's outcome; its hash names the configuration of a run directory.
+
+    For the LA-RL decider it also records the checkpoint's training reward (the ablation label)."""
+    training = None
+    if spec.decider == "larl":
+        from larl.checkpoint import load_checkpoint
+
+        args = load_checkpoint(Path(spec.checkpoint))["config"]["args"]
+        training = {key: args[key] for key in ("reward", "planner", "scenario", "sim")}
+    config = {"sim": spec.sim, "decider": spec.decider, "planner_variant": spec.planner,
+              "planner": dataclasses.asdict(get_planner_config(spec.planner)),
+              "duration": spec.duration, "metrics_version": METRICS_VERSION,
+              "checkpoint_sha256": file_digest(Path(spec.checkpoint)) if spec.decider == "larl" else None,
+              "checkpoint_training": training,
+              "sumo": dataclasses.asdict(SumoConfig()) if spec.sim == "sumo" else None}
+    canonical = json.dumps(config, sort_keys=True)
+    return {**config, "hash": hashlib.sha256(canonical.encode()).hexdigest()[:16]}
+
+
+def track_file(out: Path, track: Track) -> Path:
+    return out / "tracks" / track.scenario / f"{track.index:03d}.json.gz"
+
+
+def prepare_out(out: Path, config: dict) -> None:
+    """Create ``out`` for ``config``, or check that it already belongs to it (never overwrites)."""
+    config_file = out / "config.json"
+    if config_file.is_file():
+        saved = json.loads(config_file.read_text())
+        if saved.get("hash") != config["hash"]:
+            changed = sorted(k for k in config if k != "hash" and saved.get(k) != config[k])
+            raise SystemExit(f"{out} holds results of another configuration (differs in: {', '.join(changed)}); "
+                             "nothing was overwritten — choose another --out")
+        return
+    if out.exists() and any(out.iterdir()):
+        raise SystemExit(f"{out} is not empty and has no config.json: not a larl evaluation directory")
+    out.mkdir(parents=True, exist_ok=True)
+    config_file.write_text(json.dumps(config, indent=2) + "\n")
+
+
+def write_track(out: Path, result: dict) -> None:
+    """Write one finished track atomically (a kill never leaves a half-written file)."""
+    path = track_file(out, Track(result["scenario"], result["index"], result["seed"]))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    with gzip.open(tmp, "wt") as f:
+        json.dump(result, f)
+    os.replace(tmp, path)
+
+
+def read_track(path: Path) -> dict | None:
+    """A stored track, or None for a missing or unreadable file (it is then run again)."""
+    try:
+        with gzip.open(path, "rt") as f:
+            return json.load(f)
+    except (OSError, EOFError, json.JSONDecodeError):
+        return None
+
+
+def read_run(out: Path) -> tuple[dict, list[dict]]:
+    """A run directory's config and its finished tracks (without their step logs)."""
+    config = json.loads((Path(out) / "config.json").read_text())
+    tracks = [t for p in sorted(Path(out).glob("tracks/*/*.json.gz")) if (t := read_track(p)) is not None]
+    for t in tracks:
+        t.pop("steps", None)
+    return config, tracks
+
+
+# ---------------------------------------------------------------------------------------- driving
+class Driver:
+    """One process's envs (reused per scenario) and decider; drives groups of tracks in lock-step."""
+
+    def __init__(self, spec: RunSpec) -> None:
+        self.spec = spec
+        self.envs: dict[str, list] = {}
+        self.decider = None
+
+    def _envs(self, scenario: str, n: int) -> list:
+        if self.spec.sim == "sumo":
+            for other in [s for s in self.envs if s != scenario]:  # libsumo: one simulation per process
+                for env in self.envs.pop(other):
+                    env.close()
+        envs = self.envs.setdefault(scenario, [])
+        while len(envs) < n:
+            envs.append(self.spec.env(scenario))
+        return envs[:n]
+
+    def drive(self, tracks: list[Track], emit, record: bool = False) -> None:
+        """Drive ``tracks`` (one scenario) together; ``emit(result)`` each as soon as it ends.
+
+        With ``record`` the result also holds every state and planned trajectory (for videos).
+        """
+        envs = self._envs(tracks[0].scenario, len(tracks))
+        if self.decider is None:
+            self.decider = make_decider(self.spec.decider, envs[0].observation_space, envs[0].action_space,
+                                        None if self.spec.checkpoint is None else Path(self.spec.checkpoint))
+        active = []
+        for track, env in zip(tracks, envs, strict=True):
+            obs, _ = env.reset(seed=track.seed)
+            active.append({"track": track, "env": env, "obs": obs, "steps": [], "start": env.state,
+                           "states": [env.state], "plans": [None]})
+        while active:
+            start = time.perf_counter()
+            actions = self.decider.decide(np.stack([a["obs"] for a in active]))
+            per_decision = (time.perf_counter() - start) / len(active)
+            still = []
+            for a, action in zip(active, actions, strict=True):
+                a["obs"], _, terminated, truncated, info = a["env"].step(int(action))
+                a["steps"].append(step_record(info, per_decision, a["env"].last_timing["solve"]))
+                if record:
+                    a["states"].append(a["env"].state)
+                    a["plans"].append(info["plan"])
+                if terminated or truncated:
+                    emit(self._result(a, record))
+                else:
+                    still.append(a)
+            active = still
+
+    def _result(self, a: dict, record: bool) -> dict:
+        track, env, start = a["track"], a["env"], a["start"]
+        scenario = env.config.scenario
+        metrics = track_metrics(a["steps"], scenario.dt, scenario.steps, start.ego.x, start.lane_of(start.ego.y))
+        result = {"scenario": track.scenario, "index": track.index, "seed": track.seed, "sim": self.spec.sim,
+                  "decider": self.spec.decider, "metrics": metrics,
+                  "steps": {key: [s[key] for s in a["steps"]] for key in a["steps"][0]}}
+        if record:
+            result["states"], result["plans"] = a["states"], a["plans"]
+        return result
+
+    def close(self) -> None:
+        for envs in self.envs.values():
+            for env in envs:
+                env.close()
+        self.envs = {}
+
+
+_driver: Driver | None = None  # a worker process's driver, kept across its jobs
+
+
+def _worker_init(threads: int) -> None:
+    import torch
+
+    torch.set_num_threads(threads)
+
+
+def _worker_job(args: tuple[RunSpec, list[Track], object]) -> int:
+    global _driver
+    spec, tracks, queue = args
+    if _driver is None or _driver.spec != spec:
+        _driver = Driver(spec)
+    _driver.drive(tracks, queue.put)
+    return len(tracks)
+
+
+def _ray_job(spec: RunSpec, tracks: list[Track]) -> list[dict]:
+    driver = Driver(spec)
+    results: list[dict] = []
+    try:
+        driver.drive(tracks, results.append)
+    finally:
+        driver.close()
     return results
+
+
+def jobs_for(tracks: list[Track], batch: int) -> list[list[Track]]:
+    """Groups of at most ``batch`` tracks of the same scenario, in order."""
+    groups: list[list[Track]] = []
+    for track in tracks:
+        if groups and groups[-1][0].scenario == track.scenario and len(groups[-1]) < batch:
+            groups[-1].append(track)
+        else:
+            groups.append([track])
+    return groups
+
+
+def run(spec: RunSpec, tracks: list[Track], out: Path, workers: int, batch: int, backend: str = "local",
+        ray_address: str | None = None) -> None:
+    """Drive the tracks not yet in ``out`` and write each as it finishes, with a progress bar."""
+    todo = [t for t in tracks if read_track(track_file(out, t)) is None]
+    print(f"{len(tracks)} tracks, {len(tracks) - len(todo)} already in {out}, running {len(todo)}")
+    if not todo:
+        return
+    batch = 1 if spec.sim == "sumo" else batch
+    jobs = jobs_for(todo, batch)
+    outcomes: list[bool] = []
+    bar = tqdm(total=len(todo), desc=f"{spec.decider} on {spec.sim}", unit="track")
+
+    def record(result: dict) -> None:
+        write_track(out, result)
+        outcomes.append(result["metrics"]["success"])
+        bar.update()
+        bar.set_postfix(success=f"{np.mean(outcomes):.0%}")
+
+    if backend == "ray":
+        import ray
+
+        ray.init(address=ray_address, ignore_reinit_error=True, log_to_driver=False)
+        remote = ray.remote(_ray_job)
+        pending = [remote.remote(spec, job) for job in jobs]
+        while pending:
+            finished, pending = ray.wait(pending, num_returns=1)
+            for result in ray.get(finished[0]):
+                record(result)
+    elif workers == 1:
+        driver = Driver(spec)
+        try:
+            for job in jobs:
+                driver.drive(job, record)
+        finally:
+            driver.close()
+    else:
+        import multiprocessing
+
+        context = multiprocessing.get_context("spawn")
+        with context.Manager() as manager, context.Pool(workers, _worker_init,
+                                                          (max(1, (os.cpu_count() or 1) // workers),)) as pool:
+            queue = manager.Queue()
+            pending = pool.map_async(_worker_job, [(spec, job, queue) for job in jobs], chunksize=1)
+            done = 0
+            while done < len(todo):
+                if pending.ready() and queue.empty():
+                    pending.get()  # re-raises a worker's error
+                    break
+                try:
+                    result = queue.get(timeout=1.0)
+                except Empty:
+                    continue
+                record(result)
+                done += 1
+    bar.close()
+
+
+# ---------------------------------------------------------------------------------------- tables
+SUMMARY_COLUMNS = ("tracks", "success_rate", "ttc_score", "avg_progress", "max_progress", "avg_velocity",
+                   "avg_jerk", "avg_acceleration", "avg_lane_changes", "avg_driving_time", "control_efficiency")
+
+
+def summarise(tracks: list[dict]):
+    """Per scenario: the Table II quantities over its tracks (means unless named otherwise)."""
+    import pandas as pd
+
+    rows = pd.DataFrame([{"scenario": t["scenario"], **t["metrics"]} for t in tracks])
+    if rows.empty:
+        return pd.DataFrame(columns=["scenario", *SUMMARY_COLUMNS])
+    grouped = rows.groupby("scenario", sort=False)
+    return pd.DataFrame({
+        "tracks": grouped.size(), "success_rate": grouped["success"].mean(), "ttc_score": grouped["ttc_score"].mean(),
+        "avg_progress": grouped["progress"].mean(), "max_progress": grouped["progress"].max(),
+        "avg_velocity": grouped["avg_velocity"].mean(), "avg_jerk": grouped["avg_jerk"].mean(),
+        "avg_acceleration": grouped["avg_acceleration"].mean(), "avg_lane_changes": grouped["lane_changes"].mean(),
+        "avg_driving_time": grouped["driving_time"].mean(), "control_efficiency": grouped["control_efficiency"].mean(),
+    }).reset_index()
+
+
+def summary_markdown(summary) -> list[str]:
+    header = "| scenario | tracks | TTC S. | S.R. [%] | Avg. Pro. [m] | Max. Pro. [m] | Avg. Vel [m/s] | " \
+             "Avg. Jerk [m/s³] | Avg. Acc. [m/s²] | Avg. L.C. | ctrl. eff. [s] |"
+    lines = [header, "|" + "---|" * 11]
+    for r in summary.itertuples():
+        lines.append(f"| {r.scenario} | {r.tracks} | {r.ttc_score:.2f} | {100 * r.success_rate:.1f} | "
+                     f"{r.avg_progress:.1f} | {r.max_progress:.1f} | {r.avg_velocity:.2f} | {r.avg_jerk:.3f} | "
+                     f"{r.avg_acceleration:.3f} | {round(r.avg_lane_changes)} ({r.avg_lane_changes:.2f}) | "
+                     f"{r.control_efficiency:.4f} |")
+    return lines
+
+
+# ---------------------------------------------------------------------------------------- CLI
+def select_tracks(protocol: str | None, scenarios: list[str] | None, tracks: int | None) -> list[Track]:
+    """The tracks of ``--protocol`` or of each ``--scenario`` (first ``tracks`` of each)."""
+    if scenarios:
+        seeds, selected = all_seeds(), []
+        for name in scenarios:
+            get_scenario(name)
+            count = tracks or default_tracks(name)
+            if count > len(seeds):
+                raise ValueError(f"at most {len(seeds)} tracks per scenario (eval/protocols.json), got {count}")
+            selected += [Track(name, i, seeds[i]) for i in range(count)]
+        return selected
+    return [Track(s, i, seed) for p in get_protocol(protocol or "all", tracks) for s in p.scenarios
+            for i, seed in enumerate(p.seeds)]
+
+
+def parse_args(argv: list[str] | None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sim", default="highway", choices=SIMULATORS)
+    parser.add_argument("--decider", default="larl", help=f"one of: {', '.join(DECIDERS)}")
+    parser.add_argument("--checkpoint", type=Path, default=DEFAULT_CHECKPOINT, help="LA-RL checkpoint (larl only)")
+    parser.add_argument("--protocol", default=None, help=f"one of: {', '.join(protocol_names())} (default: all)")
+    parser.add_argument("--scenario", action="append", help="a scenario instead of a protocol (repeatable)")
+    parser.add_argument("--tracks", type=int, default=None, help="only the first N tracks of each scenario")
+    parser.add_argument("--planner", default="slack", help="planner variant: slack, less-slack, hard")
+    parser.add_argument("--duration", type=float, default=None, help="override the track duration [s]")
+    parser.add_argument("--workers", type=int, default=1, help="parallel worker processes")
+    parser.add_argument("--batch", type=int, default=4, help="tracks a worker drives together (highway-env)")
+    parser.add_argument("--backend", default="local", choices=("local", "ray"))
+    parser.add_argument("--ray-address", default=None, help="an existing Ray cluster (default: start a local one)")
+    parser.add_argument("--out", type=Path, default=None, help="run directory (default eval/results/runs/<...>)")
+    parser.add_argument("--video", type=int, default=None, metavar="TRACK",
+                        help="write a video and snapshot strip of track TRACK of the (single) scenario")
+    args = parser.parse_args(argv)
+    if args.decider not in DECIDERS:
+        parser.error(f"unknown decider {args.decider!r}; known: {', '.join(DECIDERS)}")
+    if args.protocol is not None and args.scenario:
+        parser.error("give --protocol or --scenario, not both")
+    if args.protocol is not None and args.protocol not in protocol_names():
+        parser.error(f"unknown protocol {args.protocol!r}; known: {', '.join(protocol_names())}")
+    for name, value in (("--tracks", args.tracks), ("--workers", args.workers), ("--batch", args.batch)):
+        if value is not None and value < 1:
+            parser.error(f"{name} must be >= 1, got {value}")
+    if args.duration is not None and not args.duration > 0:
+        parser.error(f"--duration must be positive, got {args.duration}")
+    if args.video is not None and len(args.scenario or []) != 1:
+        parser.error("--video needs exactly one --scenario")
+    return args
+
+
+def default_out(spec: RunSpec, protocol: str | None, scenarios: list[str] | None) -> Path:
+    scope = protocol or ("+".join(scenarios) if scenarios else "all")
+    variant = "" if spec.planner == "slack" else f"__{spec.planner}"
+    return RUNS / f"{spec.sim}__{spec.decider}__{scope}{variant}"
+
+
+def main(argv: list[str] | None = None):
+    args = parse_args(argv)
+    spec = RunSpec(sim=args.sim, decider=args.decider, planner=args.planner, duration=args.duration,
+                   checkpoint=str(args.checkpoint) if args.decider == "larl" else None)
+    config = run_config(spec)  # fails on a missing checkpoint before anything is written
+    tracks = select_tracks(args.protocol, args.scenario, args.tracks)
+    if args.video is not None:
+        from larl.render import write_video
+
+        return write_video(spec, tracks[args.video], args.out or RUNS / "videos")
+    if spec.decider == "larl":  # a checkpoint for another observation layout fails here, not in a worker
+        from larl.policy.actor_critic import check_checkpoint
+
+        env = spec.env(tracks[0].scenario)
+        check_checkpoint(spec.checkpoint, env.observation_space)
+        env.close()
+    out = args.out or default_out(spec, args.protocol, args.scenario)
+    prepare_out(out, config)
+    run(spec, tracks, out, args.workers, args.batch, args.backend, args.ray_address)
+    _, finished = read_run(out)
+    wanted = {(t.scenario, t.index) for t in tracks}
+    summary = summarise([t for t in finished if (t["scenario"], t["index"]) in wanted])
+    lines = summary_markdown(summary)
+    (out / "summary.md").write_text(f"`python -m larl.evaluate {' '.join(sys.argv[1:] if argv is None else argv)}`"
+                                    "\n\n" + "\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return summary
 
 
 if __name__ == "__main__":

@@ -44,3 +44,14 @@ def get_protocol(name: str, tracks: int | None = None) -> list[Protocol]:
         count = spec["tracks"] if tracks is None else min(tracks, spec["tracks"])
         protocols.append(Protocol(n, tuple(spec["scenarios"]), count, tuple(data["seeds"][:count])))
     return protocols
+
+
+def all_seeds() -> tuple[int, ...]:
+    """The whole committed seed list (track i of any scenario uses seed i)."""
+    return tuple(_load()["seeds"])
+
+
+def default_tracks(scenario: str) -> int:
+    """Tracks the protocols give ``scenario`` (the largest count if several; 100 if none does)."""
+    counts = [spec["tracks"] for spec in _load()["protocols"].values() if scenario in spec["scenarios"]]
+    return max(counts, default=100)

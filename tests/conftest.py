@@ -3,12 +3,19 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 
 import numpy as np
 import pytest
+import torch
 
 from larl.env import LARLEnv
 from larl.state import TrafficState, VehicleState
+
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    # one intra-op thread per test process: with `-n 2` on 2 cores, two processes of 2 OpenMP
+    # threads each spin-wait on each other and run 10-40x slower
+    torch.set_num_threads(1)
 
 
 def vehicle(x: float, lane: int, vx: float = 25.0, vid: int = 1, dy: float = 0.0, vy: float = 0.0) -> VehicleState:

@@ -1,27 +1,119 @@
+"""The evaluation harness on real simulators: resume after a kill, bad input, Ray, videos, the report."""
+
 from __future__ import annotations
+
+import gzip
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
 
-from larl.evaluate import DEFAULT_CHECKPOINT, main
+from larl.checkpoint import load_checkpoint, save_checkpoint
+from larl.evaluate import DEFAULT_CHECKPOINT, main, read_run
+from larl.report import build
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = ["--scenario", "lane-4-density-2.0", "--scenario", "lane-3-density-1.0"]
+SHORT = [*SCENARIOS, "--tracks", "2", "--duration", "6"]  # 2 tracks x 2 scenarios, 30 steps each
 
 
-def test_keep_decider_runs_tracks_and_rejects_bad_input(capsys):
-    results = main(["--decider", "keep", "--scenario", "lane-4-density-2.0", "--tracks", "1"])
-    assert len(results) == 1 and results[0]["steps"] <= 150
-    assert "success rate" in capsys.readouterr().out
-    with pytest.raises(SystemExit):
-        main(["--decider", "keep", "--tracks", "0"])
+def table(out: Path) -> list[str]:
+    """The run's summary table without the wall-clock column (control efficiency)."""
+    lines = (out / "summary.md").read_text().splitlines()[2:]
+    return ["|".join(line.split("|")[:-2]) for line in lines]
+
+
+def evaluate_cli(*args: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "larl.evaluate", *args], cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+
+
+@pytest.mark.parametrize("sim", ["sumo", "highway"])
+def test_a_killed_run_resumes_to_the_same_table(tmp_path, sim):
+    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    main(["--sim", sim, "--decider", "rule", *SHORT, "--out", str(whole)])
+
+    process = evaluate_cli("--sim", sim, "--decider", "rule", *SHORT, "--out", str(killed))
+    deadline = time.time() + 300
+    while not list(killed.glob("tracks/*/*.json.gz")) and time.time() < deadline and process.poll() is None:
+        time.sleep(0.01)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    finished = len(list(killed.glob("tracks/*/*.json.gz")))
+    assert 1 <= finished < 4, "the kill came after the first track and before the last"
+
+    main(["--sim", sim, "--decider", "rule", *SHORT, "--out", str(killed)])
+    assert table(killed) == table(whole)
+    _, tracks = read_run(killed)
+    assert sorted((t["scenario"], t["index"]) for t in tracks) == sorted(
+        (s, i) for s in ("lane-4-density-2.0", "lane-3-density-1.0") for i in range(2))
+    with gzip.open(next(killed.glob("tracks/lane-4-density-2.0/000.json.gz")), "rt") as f:
+        stored = json.load(f)
+    assert len(stored["steps"]["x"]) == stored["metrics"]["steps"] == 30  # the whole step log is kept
+
+
+def test_bad_input_is_a_clear_error_and_overwrites_nothing(tmp_path):
+    for bad in (["--decider", "dilu"], ["--protocol", "five-lane"], ["--tracks", "0"], ["--duration", "-1"]):
+        with pytest.raises(SystemExit):
+            main([*bad, "--out", str(tmp_path / "x")])
     with pytest.raises(ValueError, match="lane-7"):
-        main(["--decider", "keep", "--scenario", "lane-7-density-1.0"])
-
-
-def test_committed_checkpoint_drives_a_challenging_episode():
-    assert DEFAULT_CHECKPOINT.is_file(), "the default LA-RL checkpoint is committed with the repository"
-    (result,) = main(["--decider", "larl", "--scenario", "lane-4-density-2.0", "--tracks", "1"])
-    assert result["steps"] == 150 or result["collision"]
-    assert result["progress_m"] > 100.0
-
-
-def test_missing_checkpoint_is_a_clear_error(tmp_path):
+        main(["--decider", "keep", "--scenario", "lane-7-density-1.0", "--out", str(tmp_path / "x")])
     with pytest.raises(FileNotFoundError, match="no checkpoint"):
-        main(["--decider", "larl", "--checkpoint", str(tmp_path / "none.pt")])
+        main(["--decider", "larl", "--checkpoint", str(tmp_path / "none.pt"), "--out", str(tmp_path / "x")])
+
+    trained = load_checkpoint(DEFAULT_CHECKPOINT)
+    save_checkpoint(tmp_path / "other.pt", trainable=trained["trainable"], optimizer=None,
+                    num_timesteps=trained["num_timesteps"], config=trained["config"],
+                    observation_dim=trained["observation_dim"] + 10)  # as if trained on another layout
+    with pytest.raises(ValueError, match="observations of size"):
+        main(["--decider", "larl", "--checkpoint", str(tmp_path / "other.pt"), *SHORT, "--out", str(tmp_path / "y")])
+    assert not (tmp_path / "y").exists()
+
+    out = tmp_path / "run"
+    main(["--sim", "sumo", "--decider", "keep", *SHORT, "--out", str(out)])
+    before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    with pytest.raises(SystemExit, match="another configuration"):
+        main(["--sim", "sumo", "--decider", "rule", *SHORT, "--out", str(out)])
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
+
+
+def test_committed_checkpoint_drives_a_challenging_episode(tmp_path):
+    assert DEFAULT_CHECKPOINT.is_file(), "the default LA-RL checkpoint is committed with the repository"
+    summary = main(["--decider", "larl", "--scenario", "lane-4-density-2.0", "--tracks", "1", "--out",
+                    str(tmp_path / "larl")])
+    _, (track,) = read_run(tmp_path / "larl")
+    assert track["metrics"]["steps"] == 150 or track["metrics"]["collision"]
+    assert track["metrics"]["progress"] > 100.0 and summary["tracks"].tolist() == [1]
+
+
+def test_ray_backend_gives_the_same_tracks(tmp_path):
+    pytest.importorskip("ray")
+    local, remote = tmp_path / "local", tmp_path / "ray"
+    args = ["--sim", "sumo", "--decider", "rule", *SHORT]
+    main([*args, "--out", str(local)])
+    main([*args, "--backend", "ray", "--out", str(remote)])
+    assert table(remote) == table(local)
+
+
+def test_video_and_report(tmp_path):
+    paths = main(["--sim", "sumo", "--decider", "rule", "--scenario", "lane-4-density-2.0", "--duration", "3",
+                  "--video", "1", "--out", str(tmp_path / "video")])
+    assert [p.suffix for p in paths] == [".gif", ".png"] and all(p.stat().st_size > 10_000 for p in paths)
+
+    runs = tmp_path / "runs"
+    for sim in ("sumo", "highway"):
+        main(["--sim", sim, "--decider", "keep", "--scenario", "lane-3-density-1.0", "--tracks", "2",
+              "--duration", "4", "--out", str(runs / f"{sim}__keep")])
+    lines = build(runs, tmp_path / "report", readme=None, shortened=True)
+    report = tmp_path / "report"
+    for name in ("cross_sim", "table2_sumo", "table2_highway", "table4_lane_change_sumo"):
+        assert {p.suffix for p in report.glob(f"{name}.*")} == {".md", ".csv", ".tex"}
+    assert (report / "fig_success_rate_highway.png").is_file() and (report / "fig_success_steps_sumo.png").is_file()
+    assert any("Lane keep + MPC | 2 / 2" in line for line in lines)  # the paired cross-simulator row
+    assert any("quoted, not reproduced" in line for line in lines)
+    with pytest.raises(SystemExit, match="no evaluation runs"):
+        build(tmp_path / "empty", tmp_path / "r2", readme=None)

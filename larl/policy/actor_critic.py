@@ -132,6 +132,19 @@ class LLMActorCriticPolicy(ActorCriticPolicy):
             return self.get_distribution(obs).distribution.probs.numpy()
 
 
+def check_checkpoint(path, observation_space: spaces.Box) -> dict:
+    """Load a larl checkpoint and check it fits ``observation_space``; a ``ValueError`` naming the
+    mismatch if it was trained on another observation layout (corrupt files: see load_checkpoint)."""
+    from larl.checkpoint import load_checkpoint
+
+    checkpoint = load_checkpoint(path)
+    expected = int(np.prod(observation_space.shape))
+    if checkpoint["observation_dim"] != expected:
+        raise ValueError(f"{path} was trained on observations of size {checkpoint['observation_dim']}, "
+                         f"this environment produces {expected}")
+    return checkpoint
+
+
 def load_policy(path, observation_space: spaces.Box, action_space: spaces.Discrete,
                 dtype: str | None = None) -> LLMActorCriticPolicy:
     """Rebuild a trained policy from a larl checkpoint (inference mode); ``dtype`` overrides the
@@ -140,13 +153,7 @@ def load_policy(path, observation_space: spaces.Box, action_space: spaces.Discre
     A checkpoint for another observation layout, or one whose parameters do not fit the
     policy it describes, is a ``ValueError`` naming the mismatch.
     """
-    from larl.checkpoint import load_checkpoint
-
-    checkpoint = load_checkpoint(path)
-    expected = int(np.prod(observation_space.shape))
-    if checkpoint["observation_dim"] != expected:
-        raise ValueError(f"{path} was trained on observations of size {checkpoint['observation_dim']}, "
-                         f"this environment produces {expected}")
+    checkpoint = check_checkpoint(path, observation_space)
     kwargs = dict(checkpoint["config"]["policy_kwargs"], **({"dtype": dtype} if dtype else {}))
     policy = LLMActorCriticPolicy(observation_space, action_space, lambda _: 0.0, **kwargs)
     policy.load_trainable_state_dict(checkpoint["trainable"])

@@ -1,0 +1,86 @@
+"""The paper's evaluation metrics (Section V-B), computed from per-step logs of one track.
+
+A *step log* is one dict per control step Δt (:func:`step_record` builds it from the env's
+``info``): time [s], ego state (x, y [m], speed, vx [m/s], heading [rad]), lane, target lane,
+action, control (acceleration [m/s²], steering [rad]), jerk [m/s³], leader gap [m] and TTC [s],
+slacks [m], QP solve time and decision time [s], and the flags collision / unsolvable.
+
+Per-track metrics (:func:`track_metrics`), each defined once here and in the README:
+
+- **success**: the track ran its whole duration with no collision and no unsolvable planner step.
+- **success_steps**: control steps before the first failure (collision or unsolvable); all steps
+  of a successful track.
+- **ttc_score** [s]: mean over the track's steps of ``min(TTC_lead, TTC_CAP)``, where
+  ``TTC_lead`` = bumper gap / closing speed to the leader in the ego's lane while the ego closes
+  in on it, and ``TTC_CAP`` otherwise (no leader, or not closing). Higher is safer; values near
+  the cap mean the ego almost never closes in on anyone — passive car-following (or an empty
+  road). The paper gives no formula; this one is fixed here.
+- **progress** [m]: longitudinal distance driven, x_end − x_start.
+- **avg_velocity** [m/s]: mean speed over the steps.
+- **avg_jerk** [m/s³]: mean |Δa| / Δt over consecutive steps' commanded accelerations.
+- **avg_acceleration** [m/s²]: mean |a| of the commanded accelerations.
+- **lane_changes_left / _right / lane_changes**: completed changes of the ego's lane (its centre's
+  lane index) between consecutive steps; left lowers the index.
+- **driving_time** [s]: simulated time until the track ended (its duration, or the collision).
+- **control_efficiency** [s]: mean wall time of the decider alone per decision (ADRD's "seconds
+  per command").
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+TTC_CAP = 30.0  # [s] TTC above this (or no closing leader) counts as this; see ttc_score
+STEP_FIELDS = ("time", "x", "y", "speed", "vx", "heading", "lane", "target_lane", "action", "acceleration",
+               "steering", "jerk", "leader_gap", "ttc", "slack_lon", "slack_lat", "solve_time", "decision_time",
+               "collision", "unsolvable")
+
+
+def step_record(info: dict, decision_time: float, solve_time: float) -> dict:
+    """One step log from the env's ``info`` plus the decider's and the QP's wall times [s]."""
+    record = {key: info[key] for key in STEP_FIELDS if key in info}
+    record.update(decision_time=float(decision_time), solve_time=float(solve_time))
+    for key in ("leader_gap", "ttc"):  # JSON has no infinity: no leader / not closing is None
+        record[key] = None if not math.isfinite(record[key]) else float(record[key])
+    for key in ("collision", "unsolvable"):
+        record[key] = bool(record[key])
+    for key in ("lane", "target_lane", "action"):
+        record[key] = int(record[key])
+    return {key: record[key] for key in STEP_FIELDS}
+
+
+def ttc_score(steps: list[dict]) -> float:
+    """Mean of ``min(TTC_lead, TTC_CAP)`` over the steps (no closing leader = ``TTC_CAP``)."""
+    values = [TTC_CAP if s["ttc"] is None else min(float(s["ttc"]), TTC_CAP) for s in steps]
+    return float(np.mean(values)) if values else math.nan
+
+
+def track_metrics(steps: list[dict], dt: float, duration_steps: int, start_x: float, start_lane: int) -> dict:
+    """All per-track metrics of a step log (see the module docstring); ``start_x`` [m] and
+    ``start_lane`` are the ego's at reset, ``duration_steps`` the scenario's control steps."""
+    if not steps:
+        raise ValueError("a track needs at least one step")
+    failed = [i for i, s in enumerate(steps) if s["collision"] or s["unsolvable"]]
+    success = not failed and len(steps) >= duration_steps
+    accelerations = np.array([s["acceleration"] for s in steps])
+    lanes = np.array([start_lane] + [s["lane"] for s in steps])
+    lane_moves = np.diff(lanes)
+    return {
+        "success": bool(success),
+        "success_steps": failed[0] if failed else len(steps),
+        "steps": len(steps),
+        "collision": any(s["collision"] for s in steps),
+        "unsolvable_steps": sum(s["unsolvable"] for s in steps),
+        "ttc_score": ttc_score(steps),
+        "progress": float(steps[-1]["x"] - start_x),
+        "avg_velocity": float(np.mean([s["speed"] for s in steps])),
+        "avg_jerk": float(np.mean(np.abs(np.diff(accelerations))) / dt) if len(steps) > 1 else 0.0,
+        "avg_acceleration": float(np.mean(np.abs(accelerations))),
+        "lane_changes_left": int(np.sum(lane_moves < 0)),
+        "lane_changes_right": int(np.sum(lane_moves > 0)),
+        "lane_changes": int(np.sum(lane_moves != 0)),
+        "driving_time": float(len(steps) * dt),
+        "control_efficiency": float(np.mean([s["decision_time"] for s in steps])),
+    }

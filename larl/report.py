@@ -1,0 +1,257 @@
+"""Tables and figures of the paper's evaluation from the runs in ``eval/results/runs`` (``make report``).
+
+Every run directory written by :mod:`larl.evaluate` is read (its ``config.json`` names the
+simulator, decider, planner variant and the checkpoint's training reward); for each simulator:
+
+- ``table2_<sim>``: Table II layout, method × scenario: TTC S., S.R. [95 % CI], Avg./Max. Pro.,
+  Avg. Vel, Avg. Jerk, Avg. Acc., Avg. L.C. as "round (mean)";
+- ``table3_ablation_<sim>``: LA-RL and its ablations (less slack, simple reward) on the
+  challenging scenarios;
+- ``table4_lane_change_<sim>``: lane-change intention in low density (left, right, max);
+- ``table5_control_efficiency_<sim>``: average driving time and seconds per decision on the
+  challenging scenarios, with the paper's DiLu and ADRD rows quoted (not reproduced);
+- ``fig_success_rate_<sim>.png``: success rate per method and scenario with 95 % CIs, and (in
+  highway-env's, where the paper measured them) its quoted LA-RL / DiLu / GRAD / Hybrid-Driving
+  numbers (hatched, "quoted");
+- ``fig_success_steps_<sim>.png``: success steps per method and scenario (box plot);
+- ``cross_sim``: success rate per scenario and method in highway-env and SUMO, the difference,
+  and each rate's 95 % CI (paired: the same seeds, the same initial traffic).
+
+Markdown, CSV and LaTeX go to ``eval/results/report/``; the README's report block is rewritten.
+Success-rate intervals are Wilson score intervals (:func:`larl.stats.wilson_interval`).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from larl.benchmarks.common import README  # noqa: E402
+from larl.evaluate import RUNS, read_run  # noqa: E402
+from larl.protocols import get_protocol  # noqa: E402
+from larl.stats import wilson_interval  # noqa: E402
+
+REPORT = RUNS.parent / "report"
+DECIDER_LABELS = {"larl": "LA-RL", "keep": "Lane keep + MPC", "rule": "Rule (gap acceptance) + MPC"}
+DENSITY_LABELS = {"lane-3-density-1.0": "Low", "lane-3-density-2.0": "Medium", "lane-3-density-3.0": "High"}
+SETTING_LABELS = {"lane-4-density-2.0": "L4-D2.0", "lane-5-density-2.5": "L5-D2.5", "lane-5-density-3.0": "L5-D3.0"}
+# Numbers quoted from the paper (Fig. sr_group_2, its text, and Table V): not reproduced here.
+QUOTED_SUCCESS = {  # method -> {scenario: success rate [%]}
+    "LA-RL (paper)": {"lane-4-density-2.0": 97.5, "lane-5-density-2.5": 92.5, "lane-5-density-3.0": 80.0},
+    "Hybrid-Driving (paper)": {"lane-4-density-2.0": 80.0, "lane-5-density-2.5": 72.5, "lane-5-density-3.0": 45.0},
+    "DiLu (paper)": {"lane-4-density-2.0": 70.0, "lane-5-density-3.0": 35.0},
+    "GRAD (paper)": {"lane-5-density-3.0": 10.0},
+}
+QUOTED_EFFICIENCY = {  # (method, scenario) -> (avg driving time [s], control efficiency [s/decision])
+    ("DiLu (paper)", "lane-4-density-2.0"): (23.00, 14.33), ("ADRD (paper)", "lane-4-density-2.0"): (25.15, 1e-6),
+    ("DiLu (paper)", "lane-5-density-2.5"): (16.00, 12.42), ("ADRD (paper)", "lane-5-density-2.5"): (16.75, 1e-6),
+    ("DiLu (paper)", "lane-5-density-3.0"): (10.10, 12.67), ("ADRD (paper)", "lane-5-density-3.0"): (13.55, 1e-6),
+}
+
+
+def method_label(config: dict) -> str:
+    label = DECIDER_LABELS.get(config["decider"], config["decider"])
+    training = config.get("checkpoint_training") or {}
+    if training.get("reward") == "simple":
+        label += " simple reward"
+    if config.get("planner_variant", "slack") != "slack":
+        label += f" {config['planner_variant']}"
+    return label
+
+
+def load_tracks(runs: Path = RUNS, shortened: bool = False) -> pd.DataFrame:
+    """One row per finished track of every run: sim, method, scenario, index, and its metrics.
+
+    Runs with a ``--duration`` override are not the paper's protocol and are skipped unless
+    ``shortened``."""
+    rows = []
+    for config_file in sorted(Path(runs).glob("*/config.json")):
+        config, tracks = read_run(config_file.parent)
+        if config.get("duration") is not None and not shortened:
+            continue
+        for t in tracks:
+            rows.append({"sim": config["sim"], "method": method_label(config), "scenario": t["scenario"],
+                         "index": t["index"], **t["metrics"]})
+    return pd.DataFrame(rows)
+
+
+def aggregate(tracks: pd.DataFrame) -> pd.DataFrame:
+    """Per (sim, method, scenario): the Table II quantities and the success-rate CI."""
+    out = []
+    for (sim, method, scenario), g in tracks.groupby(["sim", "method", "scenario"], sort=False):
+        n, wins = len(g), int(g["success"].sum())
+        low, high = wilson_interval(wins, n)
+        out.append({"sim": sim, "method": method, "scenario": scenario, "tracks": n, "success_rate": 100 * wins / n,
+                    "sr_low": 100 * low, "sr_high": 100 * high, "ttc_score": g["ttc_score"].mean(),
+                    "avg_progress": g["progress"].mean(), "max_progress": g["progress"].max(),
+                    "avg_velocity": g["avg_velocity"].mean(), "avg_jerk": g["avg_jerk"].mean(),
+                    "avg_acceleration": g["avg_acceleration"].mean(), "avg_lane_changes": g["lane_changes"].mean(),
+                    "left_lc": g["lane_changes_left"].mean(), "right_lc": g["lane_changes_right"].mean(),
+                    "max_lc": int(g["lane_changes"].max()), "avg_driving_time": g["driving_time"].mean(),
+                    "control_efficiency": g["control_efficiency"].mean(),
+                    "collisions": int(g["collision"].sum())})
+    return pd.DataFrame(out)
+
+
+def _round_mean(x: float) -> str:
+    return f"{int(round(x))} ({x:.2f})"
+
+
+def _sr(r) -> str:
+    return f"{r.success_rate:.1f} [{r.sr_low:.0f}, {r.sr_high:.0f}]"
+
+
+def write_table(name: str, frame: pd.DataFrame, title: str, out: Path) -> list[str]:
+    """Write ``frame`` as Markdown, CSV and LaTeX; return the Markdown lines (title first)."""
+    out.mkdir(parents=True, exist_ok=True)
+    frame.to_csv(out / f"{name}.csv", index=False)
+    (out / f"{name}.tex").write_text(frame.to_latex(index=False, escape=True))
+    header = "| " + " | ".join(frame.columns) + " |"
+    lines = [f"**{title}**", "", header, "|" + "---|" * len(frame.columns)]
+    lines += ["| " + " | ".join(str(v) for v in row) + " |" for row in frame.itertuples(index=False)]
+    (out / f"{name}.md").write_text("\n".join(lines) + "\n")
+    return lines
+
+
+def metric_rows(agg: pd.DataFrame, scenarios: list[str], labels: dict[str, str], column: str) -> pd.DataFrame:
+    rows = []
+    for r in agg[agg["scenario"].isin(scenarios)].itertuples():
+        rows.append({"Method": r.method, column: labels[r.scenario], "Tracks": r.tracks,
+                     "TTC S.": f"{r.ttc_score:.2f}", "S.R. [%] [95% CI]": _sr(r),
+                     "Avg. Pro. [m]": f"{r.avg_progress:.1f}", "Max. Pro. [m]": f"{r.max_progress:.1f}",
+                     "Avg. Vel [m/s]": f"{r.avg_velocity:.2f}", "Avg. Jerk [m/s³]": f"{r.avg_jerk:.3f}",
+                     "Avg. Acc. [m/s²]": f"{r.avg_acceleration:.3f}", "Avg. L.C.": _round_mean(r.avg_lane_changes)})
+    frame = pd.DataFrame(rows)
+    if frame.empty:
+        return frame
+    order = {s: i for i, s in enumerate(labels.values())}
+    return frame.sort_values(["Method", column], key=lambda c: c.map(order) if c.name == column else c)
+
+
+def figures(agg: pd.DataFrame, tracks: pd.DataFrame, sim: str, out: Path) -> list[Path]:
+    scenarios = [s for p in get_protocol("all") for s in p.scenarios if s in set(agg["scenario"])]
+    methods = list(dict.fromkeys(agg["method"]))
+    quoted = {m: v for m, v in QUOTED_SUCCESS.items() if sim == "highway" and any(s in scenarios for s in v)}
+    series = methods + list(quoted)
+    fig, ax = plt.subplots(figsize=(max(8, 1.4 * len(scenarios) + 4), 3.8))
+    width = 0.8 / max(len(series), 1)
+    x = np.arange(len(scenarios))
+    for k, name in enumerate(series):
+        if name in quoted:
+            values = [quoted[name].get(s, np.nan) for s in scenarios]
+            ax.bar(x + k * width, values, width, label=f"{name}, quoted", hatch="//", alpha=0.45)
+            continue
+        rows = agg[agg["method"] == name].set_index("scenario").reindex(scenarios)
+        err = np.vstack([rows["success_rate"] - rows["sr_low"], rows["sr_high"] - rows["success_rate"]])
+        ax.bar(x + k * width, rows["success_rate"], width, yerr=err, capsize=2, label=name)
+    ax.set_xticks(x + 0.4 - width / 2, [s.replace("-density-", " d") for s in scenarios], fontsize=8)
+    ax.set_ylabel("success rate [%] (95% CI)")
+    ax.set_ylim(0, 105)
+    ax.set_title(f"Success rate by method and setting ({sim})", fontsize=10)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.tight_layout()
+    bars = out / f"fig_success_rate_{sim}.png"
+    fig.savefig(bars, dpi=120)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, len(scenarios), figsize=(2.3 * len(scenarios) + 1, 3.4), squeeze=False)
+    for ax, scenario in zip(axes[0], scenarios, strict=True):
+        data = [tracks[(tracks["method"] == m) & (tracks["scenario"] == scenario)]["success_steps"] for m in methods]
+        ax.boxplot(data, tick_labels=[m.split(" ")[0] for m in methods])
+        ax.set_title(scenario.replace("-density-", " d"), fontsize=8)
+        ax.tick_params(axis="x", labelsize=7, rotation=30)
+    axes[0][0].set_ylabel("success steps")
+    fig.suptitle(f"Success steps per track ({sim})", fontsize=10)
+    fig.tight_layout()
+    boxes = out / f"fig_success_steps_{sim}.png"
+    fig.savefig(boxes, dpi=120)
+    plt.close(fig)
+    return [bars, boxes]
+
+
+def cross_sim_table(agg: pd.DataFrame) -> pd.DataFrame:
+    rows = []
+    for (method, scenario), g in agg.groupby(["method", "scenario"], sort=False):
+        by = {r.sim: r for r in g.itertuples()}
+        if not {"highway", "sumo"} <= set(by):
+            continue
+        hw, su = by["highway"], by["sumo"]
+        rows.append({"Scenario": scenario, "Method": method, "Tracks": f"{hw.tracks} / {su.tracks}",
+                     "S.R. highway-env [%] [95% CI]": _sr(hw), "S.R. SUMO [%] [95% CI]": _sr(su),
+                     "SUMO − highway-env [pp]": f"{su.success_rate - hw.success_rate:+.1f}",
+                     "Avg. Vel highway / SUMO [m/s]": f"{hw.avg_velocity:.1f} / {su.avg_velocity:.1f}"})
+    return pd.DataFrame(rows)
+
+
+def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, shortened: bool = False) -> list[str]:
+    """Write every table and figure the runs allow; returns the report as Markdown lines."""
+    tracks = load_tracks(runs, shortened)
+    if tracks.empty:
+        raise SystemExit(f"no evaluation runs under {runs}; run `make eval-sumo` / `make eval-cross` first")
+    agg = aggregate(tracks)
+    out.mkdir(parents=True, exist_ok=True)
+    lines = ["Command: `make report` (`python -m larl.report`), from the runs in `eval/results/runs/` "
+             "(each made by the `python -m larl.evaluate` command in its `summary.md`).", ""]
+    cross = cross_sim_table(agg)
+    if not cross.empty:
+        lines += write_table("cross_sim", cross, "Cross-simulator success rates (same seeds, same initial traffic)",
+                             out) + [""]
+    three, hard = list(DENSITY_LABELS), list(SETTING_LABELS)
+    for sim in dict.fromkeys(agg["sim"]):
+        a, t = agg[agg["sim"] == sim], tracks[tracks["sim"] == sim]
+        table2 = metric_rows(a, three, DENSITY_LABELS, "Density")
+        if not table2.empty:
+            lines += write_table(f"table2_{sim}", table2, f"Table II layout, three-lane scenarios ({sim})", out) + [""]
+        ablation = metric_rows(a[a["method"].str.startswith("LA-RL")], hard, SETTING_LABELS, "Setting")
+        if not ablation.empty:
+            lines += write_table(f"table3_ablation_{sim}", ablation, f"Table III layout, ablations ({sim})", out)
+            lines += ["", "LA-RL simple reward needs a checkpoint trained with `--reward simple`; rows appear "
+                      "once such a run is evaluated.", ""]
+        low = a[a["scenario"] == "lane-3-density-1.0"]
+        if not low.empty:
+            intention = pd.DataFrame([{"Method": r.method, "Left L.C.": _round_mean(r.left_lc),
+                                       "Right L.C.": _round_mean(r.right_lc), "Max. L.C.": r.max_lc}
+                                      for r in low.itertuples()])
+            lines += write_table(f"table4_lane_change_{sim}", intention,
+                                 f"Table IV layout, lane-change intention, low density ({sim})", out) + [""]
+        efficiency = [{"Setting": SETTING_LABELS[r.scenario], "Method": r.method,
+                       "Avg. Dri. Time [s]": f"{r.avg_driving_time:.2f}",
+                       "Ctr. Eff. [s/decision]": f"{r.control_efficiency:.4f}"}
+                      for r in a[a["scenario"].isin(hard)].itertuples()]
+        efficiency += [{"Setting": SETTING_LABELS[s], "Method": f"{m}, quoted, not reproduced",
+                        "Avg. Dri. Time [s]": f"{d:.2f}",
+                        "Ctr. Eff. [s/decision]": "< 1e-6" if e < 1e-5 else f"{e:.2f}"}
+                       for (m, s), (d, e) in QUOTED_EFFICIENCY.items()]
+        table5 = pd.DataFrame(efficiency).sort_values(["Setting", "Method"], kind="stable")
+        lines += write_table(f"table5_control_efficiency_{sim}", table5,
+                             f"Table V layout, control efficiency ({sim})", out) + [""]
+        for path in figures(a, t, sim, out):
+            lines += [f"![{path.stem}](eval/results/report/{path.name})", ""]
+    (out / "report.md").write_text("\n".join(lines) + "\n")
+    if readme is not None and readme.is_file():
+        text = readme.read_text()
+        start, end = "<!-- report:start -->", "<!-- report:end -->"
+        if start in text and end in text:
+            head, rest = text.split(start, 1)
+            readme.write_text(f"{head}{start}\n" + "\n".join(lines).strip() + f"\n{end}{rest.split(end, 1)[1]}")
+    print("\n".join(lines))
+    return lines
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=Path, default=RUNS)
+    parser.add_argument("--out", type=Path, default=REPORT)
+    args = parser.parse_args(argv)
+    build(args.runs, args.out, README if args.out.resolve() == REPORT.resolve() else None)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,70 @@
+"""Per-track metrics on hand-made step logs with known answers."""
+
+from __future__ import annotations
+
+import pytest
+
+from larl.metrics import STEP_FIELDS, TTC_CAP, step_record, track_metrics
+
+DT = 0.2
+
+
+def step(k: int, **overrides) -> dict:
+    """Step k of a plain track: 25 m/s in lane 1, no leader, nothing happening."""
+    record = {key: 0.0 for key in STEP_FIELDS}
+    record.update(time=DT * (k + 1), x=100.0 + 5.0 * (k + 1), y=4.0, speed=25.0, vx=25.0, lane=1, target_lane=1,
+                  action=1, ttc=None, leader_gap=None, collision=False, unsolvable=False, decision_time=0.01)
+    record.update(overrides)
+    return record
+
+
+def metrics(steps, duration_steps=None, start_lane=1):
+    return track_metrics(steps, DT, duration_steps or len(steps), 100.0, start_lane)
+
+
+def test_constant_speed_track_has_zero_jerk_and_succeeds():
+    m = metrics([step(k) for k in range(10)])
+    assert m["success"] and m["success_steps"] == 10 and not m["collision"]
+    assert (m["avg_jerk"], m["avg_acceleration"], m["avg_velocity"]) == (0.0, 0.0, 25.0)
+    assert m["progress"] == pytest.approx(50.0) and m["driving_time"] == pytest.approx(2.0)
+    assert m["lane_changes"] == 0 and m["control_efficiency"] == pytest.approx(0.01)
+
+
+def test_collision_at_step_k_ends_success():
+    steps = [step(k) for k in range(4)] + [step(4, collision=True)]
+    m = metrics(steps, duration_steps=10)
+    assert not m["success"] and m["collision"] and m["success_steps"] == 4 and m["steps"] == 5
+    assert m["driving_time"] == pytest.approx(1.0)
+
+
+def test_an_unsolvable_step_is_a_failure_and_so_is_a_short_track():
+    m = metrics([step(0), step(1, unsolvable=True), step(2)])
+    assert not m["success"] and m["success_steps"] == 1 and m["unsolvable_steps"] == 1
+    assert not metrics([step(0), step(1)], duration_steps=5)["success"]
+
+
+def test_two_left_changes_and_one_right():
+    lanes = [1, 1, 0, 0, 1, 1, 0]  # starting in lane 2: left, left, right, left
+    m = metrics([step(k, lane=lane) for k, lane in enumerate(lanes)], start_lane=2)
+    assert (m["lane_changes_left"], m["lane_changes_right"], m["lane_changes"]) == (3, 1, 4)
+    m = metrics([step(0, lane=0), step(1, lane=0)], start_lane=2)  # two lanes in one step count once
+    assert m["lane_changes_left"] == 1
+
+
+def test_ttc_score_with_and_without_a_closing_leader():
+    assert metrics([step(k) for k in range(4)])["ttc_score"] == TTC_CAP  # no closing leader
+    closing = [step(0, ttc=4.0), step(1, ttc=2.0), step(2), step(3, ttc=100.0)]
+    assert metrics(closing)["ttc_score"] == pytest.approx((4.0 + 2.0 + TTC_CAP + TTC_CAP) / 4)
+
+
+def test_jerk_and_acceleration_from_the_commanded_accelerations():
+    m = metrics([step(0, acceleration=0.0), step(1, acceleration=1.0), step(2, acceleration=-1.0)])
+    assert m["avg_jerk"] == pytest.approx((1.0 + 2.0) / 2 / DT)
+    assert m["avg_acceleration"] == pytest.approx(2.0 / 3)
+
+
+def test_step_record_from_env_info():
+    info = {key: 0.0 for key in STEP_FIELDS} | {"ttc": float("inf"), "leader_gap": 12.0, "lane": 2, "collision": 0}
+    record = step_record(info, decision_time=0.03, solve_time=0.001)
+    assert record["ttc"] is None and record["leader_gap"] == 12.0 and record["lane"] == 2
+    assert record["collision"] is False and record["decision_time"] == 0.03 and list(record) == list(STEP_FIELDS)
