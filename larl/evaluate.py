@@ -269,12 +269,15 @@ def run(spec: RunSpec, tracks: list[Track], out: Path, workers: int, batch: int,
         import ray
 
         ray.init(address=ray_address, ignore_reinit_error=True, log_to_driver=False)
-        remote = ray.remote(_ray_job)
-        pending = [remote.remote(spec, job) for job in jobs]
-        while pending:
-            finished, pending = ray.wait(pending, num_returns=1)
-            for result in ray.get(finished[0]):
-                record(result)
+        try:
+            remote = ray.remote(_ray_job)
+            pending = [remote.remote(spec, job) for job in jobs]
+            while pending:
+                finished, pending = ray.wait(pending, num_returns=1)
+                for result in ray.get(finished[0]):
+                    record(result)
+        finally:
+            ray.shutdown()  # a local instance stops; a cluster is only disconnected from
     elif workers == 1:
         driver = Driver(spec)
         try:

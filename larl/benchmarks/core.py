@@ -14,16 +14,18 @@ Writes ``eval/results/bench_core.{md,json}``.
 from __future__ import annotations
 
 import argparse
+import tempfile
 import time
-from multiprocessing import Pool
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 from tqdm import tqdm
 
 from larl.benchmarks.common import machine, summary_ms, write_report
-from larl.config import ACTION_KEEP, PlannerConfig
+from larl.config import PlannerConfig
 from larl.env import LARLEnv
+from larl.evaluate import RunSpec, Track, prepare_out, read_run, run, run_config
 from larl.planner.mpc_dcbf import _quiet_stdout, _solver_options, build_qp
 
 
@@ -82,20 +84,15 @@ def time_ipopt_rebuilt(config: PlannerConfig, problems: list[dict]) -> tuple[lis
     return total, solve_only, first_inputs
 
 
-def lane_keep_episode(seed: int) -> dict:
-    env = LARLEnv("lane-3-density-1.0")
-    env.reset(seed=seed)
-    steps = unsolvable = collisions = 0
-    done = False
-    while not done:
-        _, _, terminated, truncated, info = env.step(ACTION_KEEP)
-        steps += 1
-        unsolvable += info["unsolvable"]
-        collisions += info["collision"]
-        done = terminated or truncated
-    env.close()
-    return {"seed": seed, "steps": steps, "collisions": collisions, "unsolvable": unsolvable,
-            "progress_m": info["x"]}
+def lane_keep_tracks(seeds: list[int]) -> list[dict]:
+    """Metrics of 60-s ``lane-3-density-1.0`` tracks driven by "lane keep" (two processes)."""
+    with tempfile.TemporaryDirectory() as out:
+        spec = RunSpec(sim="highway", decider="keep", checkpoint=None, planner="slack", duration=None)
+        prepare_out(Path(out), run_config(spec))
+        run(spec, [Track("lane-3-density-1.0", i, seed) for i, seed in enumerate(seeds)], Path(out), workers=2,
+            batch=1)
+        _, tracks = read_run(Path(out))
+    return [{"seed": t["seed"], **t["metrics"]} for t in sorted(tracks, key=lambda t: t["index"])]
 
 
 def main() -> None:
@@ -133,9 +130,7 @@ def main() -> None:
     suffix_tokens = [len(tokenizer(template.suffix(s), add_special_tokens=False)["input_ids"]) for s in states]
     prefix_tokens = len(tokenizer(template.prefix, add_special_tokens=False)["input_ids"])
 
-    with Pool(2) as pool:
-        safety = list(tqdm(pool.imap(lane_keep_episode, range(args.safety_seeds)), total=args.safety_seeds,
-                           desc="60-s lane-keep episodes"))
+    safety = lane_keep_tracks(list(range(args.safety_seeds)))
 
     daqp, ipopt = results["daqp"], results["ipopt_rebuilt"]
     step = {k: summary_ms(v) for k, v in timings.items()}
@@ -170,10 +165,10 @@ def main() -> None:
         "",
         f"## Lane keep, 60 s, `lane-3-density-1.0`, seeds 0-{args.safety_seeds - 1}",
         "",
-        f"Collisions: {sum(r['collisions'] for r in safety)}; unsolvable steps: "
-        f"{sum(r['unsolvable'] for r in safety)}; completed episodes: "
-        f"{sum(r['steps'] == 300 and not r['collisions'] for r in safety)}/{len(safety)}; "
-        f"mean progress {np.mean([r['progress_m'] for r in safety]):.0f} m.",
+        f"Collisions: {sum(r['collision'] for r in safety)}; unsolvable steps: "
+        f"{sum(r['unsolvable_steps'] for r in safety)}; successful episodes: "
+        f"{sum(r['success'] for r in safety)}/{len(safety)}; mean progress "
+        f"{np.mean([r['progress'] for r in safety]):.0f} m.",
     ]
     write_report("bench_core", lines, {"machine": machine(), "solvers": results, "env_step": step,
                                        "prompt_tokens": {"prefix": prefix_tokens, "suffix": suffix_tokens},

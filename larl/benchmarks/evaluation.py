@@ -47,7 +47,7 @@ def timed_run(decider: str, tracks: list[Track], batch: int, duration: float) ->
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--tracks", type=int, default=8)
+    parser.add_argument("--tracks", type=int, default=16)
     parser.add_argument("--duration", type=float, default=10.0, help="track length [s]")
     args = parser.parse_args()
     tracks = [Track(SCENARIO, i, seed) for i, seed in enumerate(all_seeds()[:args.tracks])]
