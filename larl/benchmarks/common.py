@@ -51,6 +51,7 @@ def write_report(name: str, lines: list[str], data: dict, results: Path = RESULT
         if start in readme and end in readme:
             head, rest = readme.split(start, 1)
             tail = rest.split(end, 1)[1]
-            body = "\n".join(lines[1:]).strip()  # the report without its title
+            # the report without its title, its headings nested under the README's section
+            body = "\n".join(f"##{line}" if line.startswith("## ") else line for line in lines[1:]).strip()
             readme_file.write_text(f"{head}{start}\n{body}\n{end}{tail}")
     return results / f"{name}.md"
