@@ -40,6 +40,7 @@ from larl.stats import wilson_interval  # noqa: E402
 
 REPORT = RUNS.parent / "report"
 DECIDER_LABELS = {"larl": "LA-RL", "keep": "Lane keep + MPC", "rule": "Rule (gap acceptance) + MPC"}
+SHORT_LABELS = {"Lane keep + MPC": "keep", "Rule (gap acceptance) + MPC": "rule"}
 DENSITY_LABELS = {"lane-3-density-1.0": "Low", "lane-3-density-2.0": "Medium", "lane-3-density-3.0": "High"}
 SETTING_LABELS = {"lane-4-density-2.0": "L4-D2.0", "lane-5-density-2.5": "L5-D2.5", "lane-5-density-3.0": "L5-D3.0"}
 # Numbers quoted from the paper (Fig. sr_group_2, its text, and Table V): not reproduced here.
@@ -149,7 +150,8 @@ def figures(agg: pd.DataFrame, tracks: pd.DataFrame, sim: str, out: Path) -> lis
             ax.bar(x + k * width, values, width, label=f"{name}, quoted", hatch="//", alpha=0.45)
             continue
         rows = agg[agg["method"] == name].set_index("scenario").reindex(scenarios)
-        err = np.vstack([rows["success_rate"] - rows["sr_low"], rows["sr_high"] - rows["success_rate"]])
+        err = np.clip(np.vstack([rows["success_rate"] - rows["sr_low"], rows["sr_high"] - rows["success_rate"]]),
+                      0.0, None)  # rounding can leave -1e-14 at 0 % or 100 %
         ax.bar(x + k * width, rows["success_rate"], width, yerr=err, capsize=2, label=name)
     ax.set_xticks(x + 0.4 - width / 2, [s.replace("-density-", " d") for s in scenarios], fontsize=8)
     ax.set_ylabel("success rate [%] (95% CI)")
@@ -164,7 +166,8 @@ def figures(agg: pd.DataFrame, tracks: pd.DataFrame, sim: str, out: Path) -> lis
     fig, axes = plt.subplots(1, len(scenarios), figsize=(2.3 * len(scenarios) + 1, 3.4), squeeze=False)
     for ax, scenario in zip(axes[0], scenarios, strict=True):
         data = [tracks[(tracks["method"] == m) & (tracks["scenario"] == scenario)]["success_steps"] for m in methods]
-        ax.boxplot(data, tick_labels=[m.split(" ")[0] for m in methods])
+        ax.boxplot(data, tick_labels=[SHORT_LABELS.get(m, m.replace(" ", "\n")) for m in methods])
+        ax.set_ylim(0, 1.05 * max((max(d, default=0) for d in data), default=1))
         ax.set_title(scenario.replace("-density-", " d"), fontsize=8)
         ax.tick_params(axis="x", labelsize=7, rotation=30)
     axes[0][0].set_ylabel("success steps")
