@@ -149,7 +149,8 @@ class Driver:
         self.envs: dict[str, list] = {}
         self.decider = None
 
-    def _envs(self, scenario: str, n: int) -> list:
+    def envs_for(self, scenario: str, n: int) -> list:
+        """``n`` envs of ``scenario``, kept for later groups (SUMO: other scenarios' are closed)."""
         if self.spec.sim == "sumo":
             for other in [s for s in self.envs if s != scenario]:  # libsumo: one simulation per process
                 for env in self.envs.pop(other):
@@ -164,7 +165,7 @@ class Driver:
 
         With ``record`` the result also holds every state and planned trajectory (for videos).
         """
-        envs = self._envs(tracks[0].scenario, len(tracks))
+        envs = self.envs_for(tracks[0].scenario, len(tracks))
         if self.decider is None:
             self.decider = make_decider(self.spec.decider, envs[0].observation_space, envs[0].action_space,
                                         None if self.spec.checkpoint is None else Path(self.spec.checkpoint))

@@ -27,7 +27,7 @@ def timed_run(decider: str, tracks: list[Track], batch: int, duration: float) ->
                    planner="slack", duration=duration)
     driver = Driver(spec)
     totals = {"simulator": 0.0, "planner": 0.0, "decisions": 0}
-    for env in driver._envs(SCENARIO, batch):
+    for env in driver.envs_for(SCENARIO, batch):
         def timed_step(action, env=env, step=env.step):
             out = step(action)
             totals["simulator"] += env.last_timing["simulator"]
