@@ -17,6 +17,7 @@ import math
 import numpy as np
 
 from larl.config import ScenarioConfig
+from larl.sims.base import ControlLimits
 from larl.state import Control, StepResult, TrafficState, VehicleState
 
 
@@ -36,11 +37,7 @@ class HighwaySimulator:
             raise ValueError(f"highway-env lanes are {StraightLane.DEFAULT_WIDTH} m wide; "
                              f"scenario asks for {scenario.lane_width} m")
         self.scenario = scenario
-        a_min, a_max, steer_max = control_limits
-        if not (a_min < 0 < a_max and steer_max > 0):
-            raise ValueError(f"control limits {control_limits} must satisfy a_min < 0 < a_max, steer_max > 0")
-        self.accel_range = (float(a_min), float(a_max))
-        self.steer_range = (-float(steer_max), float(steer_max))
+        self.limits = ControlLimits.from_limits(control_limits)
         self.env = HighwayEnv(config={
             "lanes_count": scenario.lanes,
             "vehicles_count": scenario.vehicles_count,
@@ -48,8 +45,8 @@ class HighwaySimulator:
             "duration": scenario.duration,
             "simulation_frequency": scenario.simulation_frequency,
             "policy_frequency": scenario.policy_frequency,
-            "action": {"type": "ContinuousAction", "acceleration_range": self.accel_range,
-                       "steering_range": self.steer_range, "longitudinal": True, "lateral": True,
+            "action": {"type": "ContinuousAction", "acceleration_range": self.limits.accel_range,
+                       "steering_range": self.limits.steer_range, "longitudinal": True, "lateral": True,
                        "dynamical": False, "clip": True},
             "observation": {"type": "Kinematics", "vehicles_count": 1},
             "offroad_terminal": False,
@@ -64,12 +61,9 @@ class HighwaySimulator:
         return self.state()
 
     def step(self, control: Control) -> StepResult:
-        acceleration, steering = float(control.acceleration), float(control.steering)
-        if not (math.isfinite(acceleration) and math.isfinite(steering)):
-            raise ValueError(f"non-finite control {control}")
-        clipped_a = min(max(acceleration, self.accel_range[0]), self.accel_range[1])
-        clipped_s = min(max(steering, self.steer_range[0]), self.steer_range[1])
-        action = np.array([_normalise(clipped_a, *self.accel_range), _normalise(clipped_s, *self.steer_range)])
+        clipped_a, clipped_s, clipped = self.limits.clip(control)
+        action = np.array([_normalise(clipped_a, *self.limits.accel_range),
+                           _normalise(clipped_s, *self.limits.steer_range)])
         # AbstractEnv.step() = time update + _simulate() + observation/reward/termination; larl
         # computes its own state and reward, so only the first two run (the Kinematics
         # observation alone costs ~10 ms per step through pandas).
@@ -81,7 +75,7 @@ class HighwaySimulator:
             state=self.state(),
             collision=bool(ego.crashed),
             offroad=not bool(ego.on_road),
-            info={"control_clipped": (clipped_a, clipped_s) != (acceleration, steering)},
+            info={"control_clipped": clipped},
         )
 
     def close(self) -> None:

@@ -45,6 +45,7 @@ import numpy as np
 
 from larl.config import VEHICLE_LENGTH, VEHICLE_WIDTH, ScenarioConfig, SumoConfig
 from larl.geometry import bodies_overlap
+from larl.sims.base import ControlLimits
 from larl.sims.placement import PlacedVehicle, initial_traffic
 from larl.state import Control, StepResult, TrafficState, VehicleState, lane_index
 from larl.vehicle_model import integrate
@@ -104,11 +105,7 @@ class SumoSimulator:
         self.traci = _libsumo()
         self.scenario = scenario
         self.config = config or SumoConfig()
-        a_min, a_max, steer_max = control_limits
-        if not (a_min < 0 < a_max and steer_max > 0):
-            raise ValueError(f"control limits {control_limits} must satisfy a_min < 0 < a_max, steer_max > 0")
-        self.accel_range = (float(a_min), float(a_max))
-        self.steer_range = (-float(steer_max), float(steer_max))
+        self.limits = ControlLimits.from_limits(control_limits)
         self.network = network_path(scenario.lanes, network_dir)
         self.substeps = round(scenario.dt / self.config.step_length)
         step_ms = self.config.step_length * 1000.0
@@ -154,13 +151,9 @@ class SumoSimulator:
         return self.state()
 
     def step(self, control: Control) -> StepResult:
-        acceleration, steering = float(control.acceleration), float(control.steering)
-        if not (math.isfinite(acceleration) and math.isfinite(steering)):
-            raise ValueError(f"non-finite control {control}")
+        clipped_a, clipped_s, clipped = self.limits.clip(control)
         if not self._running:
             raise RuntimeError("call reset() before step()")
-        clipped_a = min(max(acceleration, self.accel_range[0]), self.accel_range[1])
-        clipped_s = min(max(steering, self.steer_range[0]), self.steer_range[1])
         self._steering = clipped_s
         collision = False
         for _ in range(self.substeps):
@@ -170,10 +163,8 @@ class SumoSimulator:
             self.traci.simulationStep()
             collision = collision or self._ego_collides()
         state = self.state()
-        half = self.scenario.lane_width / 2.0
-        offroad = not (-half <= state.ego.y <= (self.scenario.lanes - 1) * self.scenario.lane_width + half)
-        return StepResult(state=state, collision=collision, offroad=offroad,
-                          info={"control_clipped": (clipped_a, clipped_s) != (acceleration, steering)})
+        return StepResult(state=state, collision=collision, offroad=not state.on_road(),
+                          info={"control_clipped": clipped})
 
     def close(self) -> None:
         global _owner
