@@ -97,22 +97,25 @@ def get_scenario(name: str | ScenarioConfig, **overrides: object) -> ScenarioCon
     return replace(scenario, **overrides) if overrides else scenario
 
 
-def expected_vehicle_gap(density: float, lanes: int, speed: float = 22.5) -> float:
+# --- highway-env's initial traffic (Vehicle.create_random; also placed this way in SUMO) ------
+HIGHWAY_SPEED_LIMIT = 30.0  # [m/s] highway-env's lane speed limit (highway-v0)
+INITIAL_SPEED_RANGE = (0.7 * HIGHWAY_SPEED_LIMIT, 0.8 * HIGHWAY_SPEED_LIMIT)  # [m/s] create_random's
+EGO_INITIAL_SPEED = 25.0  # [m/s] highway-v0's ego
+EGO_SPACING = 2.0  # [-] highway-v0's ``ego_spacing``
+
+
+def expected_vehicle_gap(density: float, lanes: int, speed: float = sum(INITIAL_SPEED_RANGE) / 2.0) -> float:
     """Mean longitudinal spacing [m] between consecutive vehicles, all lanes together.
 
     highway-env's ``Vehicle.create_random`` places each new vehicle
     ``(1/density) · (12 + speed) · exp(−5/40 · lanes) · U(0.9, 1.1)`` ahead of the last one, with
-    ``speed ~ U(0.7, 0.8) × 30 m/s``; ``speed`` defaults to that range's mean.
+    ``speed ~ U(INITIAL_SPEED_RANGE)``; ``speed`` [m/s] defaults to that range's mean.
     """
     return (12.0 + speed) / density * math.exp(-5.0 / 40.0 * lanes)
 
 
 # --- SUMO co-simulation (larl/sims/sumo.py, sumo_scenarios/) --------------------------------
 SUMO_LANE_COUNTS = (3, 4, 5)  # networks built by `make sumo-networks`
-HIGHWAY_SPEED_LIMIT = 30.0  # [m/s] highway-env's lane speed limit (highway-v0)
-INITIAL_SPEED_RANGE = (0.7 * HIGHWAY_SPEED_LIMIT, 0.8 * HIGHWAY_SPEED_LIMIT)  # [m/s] create_random's
-EGO_INITIAL_SPEED = 25.0  # [m/s] highway-v0's ego
-EGO_SPACING = 2.0  # [-] highway-v0's ``ego_spacing``
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,7 @@ from typing import Protocol
 import numpy as np
 
 from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT
+from larl.reward import longitudinal_gap_ttc
 from larl.state import TrafficState, decode
 
 DECIDERS = ("larl", "keep", "rule")
@@ -53,8 +54,7 @@ class RuleDecider:
         if state.target_lane != lane:
             return ACTION_KEEP  # a change is under way
         leader = state.leader(lane)
-        if leader is None or leader.x - ego.x - 0.5 * (leader.length + ego.length) > RULE_LOOKAHEAD \
-                or leader.vx >= ego.vx:
+        if leader is None or longitudinal_gap_ttc(ego, leader)[0] > RULE_LOOKAHEAD or leader.vx >= ego.vx:
             return ACTION_KEEP
         for action, target in ((ACTION_LEFT, lane - 1), (ACTION_RIGHT, lane + 1)):
             if not 0 <= target < state.lanes:

@@ -32,7 +32,7 @@ from tqdm import tqdm
 
 from larl.config import SIMULATORS, SumoConfig, get_planner_config, get_scenario
 from larl.deciders import DECIDERS, make_decider
-from larl.metrics import step_record, track_metrics
+from larl.metrics import step_record, summarise_tracks, track_metrics
 from larl.protocols import all_seeds, default_tracks, get_protocol, protocol_names
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -65,28 +65,21 @@ class RunSpec:
         return LARLEnv(scenario, simulator=self.sim, planner=self.planner, **overrides)
 
 
-def file_digest(path: Path) -> str:
-    """First 16 hex digits of the file's SHA-256; a clear error if it is missing."""
-    if not Path(path).is_file():
-        raise FileNotFoundError(f"no checkpoint at {path}")
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
-
-
-def run_config(spec: RunSpec) -> dict:
+def run_config(spec: RunSpec, checkpoint: dict | None = None) -> dict:
     """What determines a track's outcome; its hash names the configuration of a run directory.
 
-    For the LA-RL decider it also records the checkpoint's training reward (the ablation label)."""
-    training = None
-    if spec.decider == "larl":
-        from larl.checkpoint import load_checkpoint
-
-        args = load_checkpoint(Path(spec.checkpoint))["config"]["args"]
-        training = {key: args[key] for key in ("reward", "planner", "scenario", "sim")}
+    For the LA-RL decider, ``checkpoint`` (the loaded file of ``spec.checkpoint``) adds its digest
+    and its training reward (the ablation label)."""
+    if (spec.decider == "larl") != (checkpoint is not None):
+        raise ValueError("the larl decider's run configuration needs its loaded checkpoint, no other does")
+    training, digest = None, None
+    if checkpoint is not None:
+        training = {key: checkpoint["config"]["args"][key] for key in ("reward", "planner", "scenario", "sim")}
+        digest = hashlib.sha256(Path(spec.checkpoint).read_bytes()).hexdigest()[:16]
     config = {"sim": spec.sim, "decider": spec.decider, "planner_variant": spec.planner,
               "planner": dataclasses.asdict(get_planner_config(spec.planner)),
               "duration": spec.duration, "metrics_version": METRICS_VERSION,
-              "checkpoint_sha256": file_digest(Path(spec.checkpoint)) if spec.decider == "larl" else None,
-              "checkpoint_training": training,
+              "checkpoint_sha256": digest, "checkpoint_training": training,
               "sumo": dataclasses.asdict(SumoConfig()) if spec.sim == "sumo" else None}
     canonical = json.dumps(config, sort_keys=True)
     return {**config, "hash": hashlib.sha256(canonical.encode()).hexdigest()[:16]}
@@ -309,25 +302,11 @@ def run(spec: RunSpec, tracks: list[Track], out: Path, workers: int, batch: int,
 
 
 # ---------------------------------------------------------------------------------------- tables
-SUMMARY_COLUMNS = ("tracks", "success_rate", "ttc_score", "avg_progress", "max_progress", "avg_velocity",
-                   "avg_jerk", "avg_acceleration", "avg_lane_changes", "avg_driving_time", "control_efficiency")
-
-
 def summarise(tracks: list[dict]):
-    """Per scenario: the Table II quantities over its tracks (means unless named otherwise)."""
+    """Per scenario: the Table II quantities over its tracks (:func:`larl.metrics.summarise_tracks`)."""
     import pandas as pd
 
-    rows = pd.DataFrame([{"scenario": t["scenario"], **t["metrics"]} for t in tracks])
-    if rows.empty:
-        return pd.DataFrame(columns=["scenario", *SUMMARY_COLUMNS])
-    grouped = rows.groupby("scenario", sort=False)
-    return pd.DataFrame({
-        "tracks": grouped.size(), "success_rate": grouped["success"].mean(), "ttc_score": grouped["ttc_score"].mean(),
-        "avg_progress": grouped["progress"].mean(), "max_progress": grouped["progress"].max(),
-        "avg_velocity": grouped["avg_velocity"].mean(), "avg_jerk": grouped["avg_jerk"].mean(),
-        "avg_acceleration": grouped["avg_acceleration"].mean(), "avg_lane_changes": grouped["lane_changes"].mean(),
-        "avg_driving_time": grouped["driving_time"].mean(), "control_efficiency": grouped["control_efficiency"].mean(),
-    }).reset_index()
+    return summarise_tracks(pd.DataFrame([{"scenario": t["scenario"], **t["metrics"]} for t in tracks]), ["scenario"])
 
 
 def summary_markdown(summary) -> list[str]:
@@ -335,7 +314,7 @@ def summary_markdown(summary) -> list[str]:
              "Avg. Jerk [m/s³] | Avg. Acc. [m/s²] | Avg. L.C. | ctrl. eff. [s] |"
     lines = [header, "|" + "---|" * 11]
     for r in summary.itertuples():
-        lines.append(f"| {r.scenario} | {r.tracks} | {r.ttc_score:.2f} | {100 * r.success_rate:.1f} | "
+        lines.append(f"| {r.scenario} | {r.tracks} | {r.ttc_score:.2f} | {r.success_rate:.1f} | "
                      f"{r.avg_progress:.1f} | {r.max_progress:.1f} | {r.avg_velocity:.2f} | {r.avg_jerk:.3f} | "
                      f"{r.avg_acceleration:.3f} | {round(r.avg_lane_changes)} ({r.avg_lane_changes:.2f}) | "
                      f"{r.control_efficiency:.4f} |")
@@ -402,18 +381,21 @@ def main(argv: list[str] | None = None):
     args = parse_args(argv)
     spec = RunSpec(sim=args.sim, decider=args.decider, planner=args.planner, duration=args.duration,
                    checkpoint=str(args.checkpoint) if args.decider == "larl" else None)
-    config = run_config(spec)  # fails on a missing checkpoint before anything is written
     tracks = select_tracks(args.protocol, args.scenario, args.tracks)
-    if args.video is not None:
-        from larl.render import write_video
-
-        return write_video(spec, tracks[args.video], args.out or RUNS / "videos")
-    if spec.decider == "larl":  # a checkpoint for another observation layout fails here, not in a worker
+    checkpoint = None
+    if spec.decider == "larl":  # a missing, corrupt or mismatched checkpoint fails here, before any writing
         from larl.policy.actor_critic import check_checkpoint
 
         env = spec.env(tracks[0].scenario)
-        check_checkpoint(spec.checkpoint, env.observation_space)
+        checkpoint = check_checkpoint(spec.checkpoint, env.observation_space)
         env.close()
+    if args.video is not None:
+        from larl.render import write_video
+
+        if args.video >= len(tracks):
+            raise ValueError(f"--video {args.video}: the scenario has tracks 0-{len(tracks) - 1}")
+        return write_video(spec, tracks[args.video], args.out or RUNS / "videos")
+    config = run_config(spec, checkpoint)
     out = args.out or default_out(spec, args.protocol, args.scenario)
     prepare_out(out, config)
     run(spec, tracks, out, args.workers, args.batch, args.backend, args.ray_address)

@@ -84,3 +84,27 @@ def track_metrics(steps: list[dict], dt: float, duration_steps: int, start_x: fl
         "driving_time": float(len(steps) * dt),
         "control_efficiency": float(np.mean([s["decision_time"] for s in steps])),
     }
+
+
+def summarise_tracks(rows, by: list[str]):
+    """Per group of ``by`` columns of a DataFrame of per-track metrics (one row per track): the
+    table quantities — success rate [%] with its 95 % Wilson interval, means of the metrics,
+    maximum progress and lane changes, collision count."""
+    import pandas as pd
+
+    from larl.stats import wilson_interval
+
+    out = []
+    for keys, g in rows.groupby(by, sort=False):
+        n, wins = len(g), int(g["success"].sum())
+        low, high = wilson_interval(wins, n)
+        out.append({**dict(zip(by, keys if isinstance(keys, tuple) else (keys,), strict=True)),
+                    "tracks": n, "success_rate": 100 * wins / n, "sr_low": 100 * low, "sr_high": 100 * high,
+                    "ttc_score": g["ttc_score"].mean(), "avg_progress": g["progress"].mean(),
+                    "max_progress": g["progress"].max(), "avg_velocity": g["avg_velocity"].mean(),
+                    "avg_jerk": g["avg_jerk"].mean(), "avg_acceleration": g["avg_acceleration"].mean(),
+                    "avg_lane_changes": g["lane_changes"].mean(), "left_lc": g["lane_changes_left"].mean(),
+                    "right_lc": g["lane_changes_right"].mean(), "max_lc": int(g["lane_changes"].max()),
+                    "avg_driving_time": g["driving_time"].mean(),
+                    "control_efficiency": g["control_efficiency"].mean(), "collisions": int(g["collision"].sum())})
+    return pd.DataFrame(out)

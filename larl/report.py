@@ -35,8 +35,8 @@ import pandas as pd  # noqa: E402
 
 from larl.benchmarks.common import README  # noqa: E402
 from larl.evaluate import RUNS, read_run  # noqa: E402
+from larl.metrics import summarise_tracks  # noqa: E402
 from larl.protocols import get_protocol  # noqa: E402
-from larl.stats import wilson_interval  # noqa: E402
 
 REPORT = RUNS.parent / "report"
 DECIDER_LABELS = {"larl": "LA-RL", "keep": "Lane keep + MPC", "rule": "Rule (gap acceptance) + MPC"}
@@ -85,20 +85,7 @@ def load_tracks(runs: Path = RUNS, shortened: bool = False) -> pd.DataFrame:
 
 def aggregate(tracks: pd.DataFrame) -> pd.DataFrame:
     """Per (sim, method, scenario): the Table II quantities and the success-rate CI."""
-    out = []
-    for (sim, method, scenario), g in tracks.groupby(["sim", "method", "scenario"], sort=False):
-        n, wins = len(g), int(g["success"].sum())
-        low, high = wilson_interval(wins, n)
-        out.append({"sim": sim, "method": method, "scenario": scenario, "tracks": n, "success_rate": 100 * wins / n,
-                    "sr_low": 100 * low, "sr_high": 100 * high, "ttc_score": g["ttc_score"].mean(),
-                    "avg_progress": g["progress"].mean(), "max_progress": g["progress"].max(),
-                    "avg_velocity": g["avg_velocity"].mean(), "avg_jerk": g["avg_jerk"].mean(),
-                    "avg_acceleration": g["avg_acceleration"].mean(), "avg_lane_changes": g["lane_changes"].mean(),
-                    "left_lc": g["lane_changes_left"].mean(), "right_lc": g["lane_changes_right"].mean(),
-                    "max_lc": int(g["lane_changes"].max()), "avg_driving_time": g["driving_time"].mean(),
-                    "control_efficiency": g["control_efficiency"].mean(),
-                    "collisions": int(g["collision"].sum())})
-    return pd.DataFrame(out)
+    return summarise_tracks(tracks, ["sim", "method", "scenario"])
 
 
 def _round_mean(x: float) -> str:
