@@ -24,6 +24,13 @@ from larl.sims import make_simulator
 from larl.state import TrafficState, encode, observation_size
 
 
+def spaces(max_vehicles: int | None = None) -> tuple[gym.spaces.Box, gym.spaces.Discrete]:
+    """(observation space, action space) of a :class:`LARLEnv`, without building a simulator."""
+    observation = ObservationConfig(**({} if max_vehicles is None else {"max_vehicles": max_vehicles}))
+    size = observation_size(observation.max_vehicles)
+    return gym.spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64), gym.spaces.Discrete(3)
+
+
 class LARLEnv(gym.Env):
     metadata = {"render_modes": []}
 
@@ -43,9 +50,7 @@ class LARLEnv(gym.Env):
         self.planner = MPCDCBFPlanner(cfg)
         self.tracker = ReferenceTracker(cfg)
         self.n_env = n_env(scenario_config, self.config.reward_config)
-        self.action_space = gym.spaces.Discrete(3)
-        size = observation_size(observation.max_vehicles)
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64)
+        self.observation_space, self.action_space = spaces(observation.max_vehicles)
         self.state: TrafficState | None = None
         self._steps = 0
         self._prev_accel = 0.0

@@ -12,9 +12,13 @@ each unit costs a token at every decision.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from larl.config import ACTION_NAMES, ObservationConfig
 from larl.state import TrafficState, VehicleState
+
+if TYPE_CHECKING:
+    from larl.policy.tokenizer import PromptTokenizer
 
 SYSTEM = "You are the decision module of an autonomous ego vehicle on a multi-lane highway."
 TASK_DEFINITION = (
@@ -76,9 +80,9 @@ class PromptTemplate:
     closing: str  # constant: the template's tokens after the user message
 
     @classmethod
-    def from_tokenizer(cls, tokenizer) -> PromptTemplate:
+    def from_tokenizer(cls, tokenizer: PromptTokenizer) -> PromptTemplate:
         messages = [{"role": "system", "content": SYSTEM}, {"role": "user", "content": constant_text() + _SENTINEL}]
-        text = tokenizer.apply_chat_template(messages, tokenize=False, add_generation_prompt=True)
+        text = tokenizer.apply_chat_template(messages, add_generation_prompt=True)
         prefix, closing = text.split(_SENTINEL)
         return cls(prefix, closing)
 

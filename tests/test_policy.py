@@ -91,16 +91,15 @@ def test_bf16_frozen_layers_give_the_same_decisions_within_tolerance(env, policy
 
 
 def test_two_trainable_layers_path_matches_too(hf_model):
-    backbone = Backbone(hf_model, trainable_layers=2, frozen_dtype="float32")
+    backbone = Backbone.from_pretrained(trainable_layers=2, frozen_dtype="float32")
     from larl.model_files import load_tokenizer
     from larl.prompt import PromptTemplate
 
     tokenizer = load_tokenizer()
-    tokenizer.padding_side = "right"
     template = PromptTemplate.from_tokenizer(tokenizer)
-    backbone.set_prefix(torch.tensor(tokenizer(template.prefix, add_special_tokens=False)["input_ids"]))
-    enc = tokenizer([template.suffix(s) for s in STATES], add_special_tokens=False, padding=True, return_tensors="pt")
-    features = backbone.top_forward(backbone.frozen_forward(enc["input_ids"]), enc["attention_mask"].sum(1) - 1)
+    backbone.set_prefix(torch.tensor(tokenizer.encode(template.prefix)))
+    ids, last = tokenizer.batch([template.suffix(s) for s in STATES])
+    features = backbone.top_forward(backbone.frozen_forward(ids), last)
     reference = reference_features(hf_model, tokenizer, [template.full(s) for s in STATES])
     torch.testing.assert_close(features, reference, rtol=0, atol=1e-3)
 
@@ -112,6 +111,7 @@ def test_checkpoint_round_trip_and_bad_checkpoints(env, policy, tmp_path):
                                                                  "dtype": "float32"}},
                            observation_dim=env.observation_space.shape[0])
     loaded = load_policy(path, env.observation_space, env.action_space)
+    assert loaded._optimizer is None  # evaluation never builds an optimizer (it is built on first use)
     obs = observations(env)
     np.testing.assert_allclose(loaded.action_probabilities(obs), policy.action_probabilities(obs), atol=1e-6)
 

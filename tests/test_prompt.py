@@ -44,8 +44,30 @@ def test_prefix_and_suffix_tokenize_separately_like_the_whole(tokenizer):
     """What makes the prefix key/value cache valid: no token spans the split."""
     template = PromptTemplate.from_tokenizer(tokenizer)
     state = _busy_scene()
-    whole = tokenizer(template.full(state), add_special_tokens=False)["input_ids"]
-    prefix = tokenizer(template.prefix, add_special_tokens=False)["input_ids"]
-    suffix = tokenizer(template.suffix(state), add_special_tokens=False)["input_ids"]
+    whole = tokenizer.encode(template.full(state))
+    prefix = tokenizer.encode(template.prefix)
+    suffix = tokenizer.encode(template.suffix(state))
     assert whole == prefix + suffix
     assert len(suffix) <= 70, f"scenario part grew to {len(suffix)} tokens"
+
+
+def test_lean_tokenizer_matches_transformers(tokenizer):
+    """Same chat text, token ids and right padding as the ``transformers`` tokenizer it replaces."""
+    from transformers import AutoTokenizer
+
+    from larl.model_files import tokenizer_dir
+
+    reference = AutoTokenizer.from_pretrained(tokenizer_dir())
+    messages = [{"role": "system", "content": "sys"}, {"role": "user", "content": "hello\nworld 12/30"}]
+    for generation in (True, False):
+        assert tokenizer.apply_chat_template(messages, add_generation_prompt=generation) == \
+            reference.apply_chat_template(messages, tokenize=False, add_generation_prompt=generation)
+    template = PromptTemplate.from_tokenizer(tokenizer)
+    texts = [template.full(_busy_scene()), template.suffix(_busy_scene()), "ego: lane 0 of 4, 31 m/s"]
+    for text in texts:
+        assert tokenizer.encode(text) == reference(text, add_special_tokens=False)["input_ids"]
+    ids, last = tokenizer.batch(texts[1:])
+    reference.padding_side = "right"
+    expected = reference(texts[1:], add_special_tokens=False, padding=True, return_tensors="pt")
+    assert ids.tolist() == expected["input_ids"].tolist()
+    assert last.tolist() == (expected["attention_mask"].sum(1) - 1).tolist()

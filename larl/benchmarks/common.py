@@ -27,6 +27,22 @@ def machine() -> str:
     return f"{model}, {os.cpu_count()} cores, Python {platform.python_version()}"
 
 
+def cpu_ticks() -> tuple[int, int]:
+    """(steal, total) jiffies of all CPUs so far, from /proc/stat ((0, 0) where unavailable)."""
+    try:
+        fields = [int(v) for v in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+    except (OSError, ValueError):
+        return 0, 0
+    return (fields[7] if len(fields) > 7 else 0), sum(fields[:8])
+
+
+def steal_share(since: tuple[int, int]) -> float:
+    """Share of CPU time since ``since`` (a :func:`cpu_ticks` reading) that the hypervisor gave to
+    other guests ("steal"): on a shared virtual machine, the reason absolute timings drift."""
+    steal, total = cpu_ticks()
+    return (steal - since[0]) / max(total - since[1], 1)
+
+
 def summary_ms(seconds: list[float]) -> dict[str, float]:
     """Median and p95 of a list of durations, in milliseconds."""
     values = np.asarray(seconds) * 1e3

@@ -127,8 +127,8 @@ def main() -> None:
 
     tokenizer = load_tokenizer()
     template = PromptTemplate.from_tokenizer(tokenizer)
-    suffix_tokens = [len(tokenizer(template.suffix(s), add_special_tokens=False)["input_ids"]) for s in states]
-    prefix_tokens = len(tokenizer(template.prefix, add_special_tokens=False)["input_ids"])
+    suffix_tokens = [len(tokenizer.encode(template.suffix(s))) for s in states]
+    prefix_tokens = len(tokenizer.encode(template.prefix))
 
     safety = lane_keep_tracks(list(range(args.safety_seeds)))
 

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -177,24 +176,36 @@ def training_throughput(sim: str, steps: int) -> dict[str, float]:
 
 
 def training_peak_rss_mib(steps: int) -> float:
+    """Peak resident memory (MiB) of a short ``larl.train`` run: the process's own high-water mark
+    (``VmHWM``), which, unlike ``ru_maxrss`` of children, does not inherit the benchmark's own."""
+    code = ("import runpy, sys; sys.argv = ['larl.train', *sys.argv[1:]]\n"
+            "try:\n    runpy.run_module('larl.train', run_name='__main__')\n"
+            "finally:\n    print([l for l in open('/proc/self/status') if l.startswith('VmHWM')][0].split()[1])")
     with tempfile.TemporaryDirectory() as out:
-        subprocess.run([sys.executable, "-m", "larl.train", "--timesteps", str(steps), "--n-steps", str(steps // 2),
-                        "--n-epochs", "2", "--out", out], check=True, capture_output=True)
-    return resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+        result = subprocess.run([sys.executable, "-c", code, "--timesteps", str(steps), "--n-steps", str(steps // 2),
+                                 "--n-epochs", "2", "--out", out], check=True, capture_output=True, text=True)
+    return int(result.stdout.split()[-1]) / 1024
 
 
 def load_seconds() -> tuple[float, float]:
-    """(first run: GGUF conversion into an empty cache, later run) in seconds, fresh processes."""
-    code = ("import time; t = time.perf_counter(); from larl.env import LARLEnv; "
-            "from larl.policy.actor_critic import LLMActorCriticPolicy as P; e = LARLEnv(vehicles_count=1); "
-            "P(e.observation_space, e.action_space, lambda _: 0.0); print(time.perf_counter() - t)")
+    """Process start to a built policy, in seconds, fresh processes: (first run: an untrained
+    policy with the GGUF conversion into an empty cache; later run: the default checkpoint
+    loaded for evaluation, as ``larl.evaluate`` does)."""
+    first = ("import time; t = time.perf_counter(); from larl.env import spaces; "
+             "from larl.policy.actor_critic import LLMActorCriticPolicy as P; "
+             "P(*spaces(), lambda _: 0.0); print(time.perf_counter() - t)")
+    later = ("import time; t = time.perf_counter(); from larl.env import spaces; "
+             "from larl.policy.actor_critic import load_policy; from larl.evaluate import DEFAULT_CHECKPOINT; "
+             "load_policy(DEFAULT_CHECKPOINT, *spaces()); print(time.perf_counter() - t)")
+
+    def run(code: str, **env: str) -> float:
+        result = subprocess.run([sys.executable, "-c", code], env={**os.environ, **env}, check=True,
+                                capture_output=True, text=True)
+        return float(result.stdout.split()[-1])
+
     with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "LARL_CACHE": cache}
-        first = float(subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True,
-                                     text=True).stdout.split()[-1])
-    later = float(subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
-                                 text=True).stdout.split()[-1])
-    return first, later
+        first_s = run(first, LARL_CACHE=cache)
+    return first_s, float(np.median([run(later) for _ in range(3)]))
 
 
 def main() -> None:

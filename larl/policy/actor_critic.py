@@ -21,7 +21,8 @@ from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
-from larl.policy.backbone import Backbone, load_model, load_model_tokenizer
+from larl.model_files import load_tokenizer
+from larl.policy.backbone import Backbone
 from larl.prompt import PromptTemplate
 from larl.state import decode
 
@@ -33,15 +34,12 @@ class LLMFeaturesExtractor(BaseFeaturesExtractor):
 
     def __init__(self, observation_space: spaces.Box, model: str | None = None, trainable_layers: int = 1,
                  dtype: str = "bfloat16", max_cached: int = 8192) -> None:
-        hf_model = load_model(model)
-        super().__init__(observation_space, features_dim=hf_model.config.hidden_size)
-        self.backbone = Backbone(hf_model, trainable_layers, dtype)
-        del hf_model
-        self.tokenizer = load_model_tokenizer(model)
-        self.tokenizer.padding_side = "right"
+        backbone = Backbone.from_pretrained(model, trainable_layers=trainable_layers, frozen_dtype=dtype)
+        super().__init__(observation_space, features_dim=backbone.hidden_size)
+        self.backbone = backbone
+        self.tokenizer = load_tokenizer(model)
         self.template = PromptTemplate.from_tokenizer(self.tokenizer)
-        prefix = self.tokenizer(self.template.prefix, add_special_tokens=False)["input_ids"]
-        self.backbone.set_prefix(torch.tensor(prefix))
+        self.backbone.set_prefix(torch.tensor(self.tokenizer.encode(self.template.prefix)))
         self.max_cached = max_cached
         self._cache: dict[bytes, torch.Tensor] = {}
 
@@ -50,9 +48,7 @@ class LLMFeaturesExtractor(BaseFeaturesExtractor):
 
     def suffix_ids(self, observations: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
         """Right-padded suffix token ids (B, T) and the index of each last real token (B,)."""
-        texts = [self.template.suffix(decode(row)) for row in observations]
-        encoded = self.tokenizer(texts, add_special_tokens=False, padding=True, return_tensors="pt")
-        return encoded["input_ids"], encoded["attention_mask"].sum(dim=1) - 1
+        return self.tokenizer.batch([self.template.suffix(decode(row)) for row in observations])
 
     def frozen_hidden(self, observations: torch.Tensor) -> list[torch.Tensor]:
         """Per observation, the (T_i, D) hidden states at layer N_f (memoised)."""
@@ -75,6 +71,11 @@ class LLMFeaturesExtractor(BaseFeaturesExtractor):
         return self.backbone.top_forward(padded, last)
 
 
+def _no_optimizer(*_args, **_kwargs) -> None:
+    """Stands in for the optimizer class while SB3 builds the policy (see ``_build``)."""
+    return None
+
+
 class LLMActorCriticPolicy(ActorCriticPolicy):
     """SB3 actor-critic whose shared features extractor is the SmolLM2 backbone.
 
@@ -92,16 +93,30 @@ class LLMActorCriticPolicy(ActorCriticPolicy):
                          net_arch=DEFAULT_NET_ARCH if net_arch is None else net_arch, **kwargs)
 
     def _build(self, lr_schedule) -> None:
-        """SB3's build without orthogonal init of the backbone, and an optimizer over θ_train,
-        θ_P, θ_V only (the frozen weights have no gradient and are not handed to it)."""
+        """SB3's build without orthogonal init of the backbone and without its optimizer: the
+        optimizer (over θ_train, θ_P, θ_V only; the frozen weights have no gradient and are not
+        handed to it) is built on first use, so a policy loaded for evaluation never builds one
+        (building the first torch optimizer imports TorchDynamo: seconds of start-up)."""
         ortho_init, self.ortho_init = self.ortho_init, False
+        optimizer_class, self.optimizer_class = self.optimizer_class, _no_optimizer
         super()._build(lr_schedule)
-        self.ortho_init = ortho_init
+        self.ortho_init, self.optimizer_class = ortho_init, optimizer_class
         if ortho_init:
             for module, gain in ((self.mlp_extractor, np.sqrt(2)), (self.action_net, 0.01), (self.value_net, 1.0)):
                 module.apply(partial(self.init_weights, gain=gain))
-        self.optimizer = self.optimizer_class(self.trainable_parameters(), lr=lr_schedule(1),
-                                              **self.optimizer_kwargs)
+        self._initial_lr = lr_schedule(1)
+        self._optimizer = None
+
+    @property
+    def optimizer(self) -> torch.optim.Optimizer:
+        if self._optimizer is None:
+            self._optimizer = self.optimizer_class(self.trainable_parameters(), lr=self._initial_lr,
+                                                   **self.optimizer_kwargs)
+        return self._optimizer
+
+    @optimizer.setter
+    def optimizer(self, optimizer: torch.optim.Optimizer | None) -> None:
+        self._optimizer = optimizer
 
     def trainable_parameters(self) -> list[nn.Parameter]:
         return [p for p in self.parameters() if p.requires_grad]

@@ -12,6 +12,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from larl.policy.weights import DecoderShape
+
 
 def rms_norm(x: torch.Tensor, weight: torch.Tensor, eps: float) -> torch.Tensor:
     """Llama's RMSNorm, computed in fp32 and returned in ``x``'s dtype (as Hugging Face's)."""
@@ -34,24 +36,25 @@ def apply_rotary(x: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor) -> torch
 
 
 class LlamaBlock(nn.Module):
-    """One decoder layer, its weights copied from a Hugging Face ``LlamaDecoderLayer``."""
+    """One decoder layer, its weights copied from a Hugging Face checkpoint's tensors
+    (``weights`` by name, ``prefix`` = ``"model.layers.<i>."``)."""
 
-    def __init__(self, layer: nn.Module, config, dtype: torch.dtype) -> None:
+    def __init__(self, weights: dict[str, torch.Tensor], prefix: str, shape: DecoderShape,
+                 dtype: torch.dtype) -> None:
         super().__init__()
-        attn, mlp = layer.self_attn, layer.mlp
-        self.n_heads, self.n_kv = config.num_attention_heads, config.num_key_value_heads
-        self.head_dim = config.head_dim
-        self.eps = config.rms_norm_eps
+        self.n_heads, self.n_kv = shape.n_heads, shape.n_kv_heads
+        self.head_dim = shape.head_dim
+        self.eps = shape.rms_norm_eps
 
-        def param(*tensors: torch.Tensor) -> nn.Parameter:
-            return nn.Parameter(torch.cat([t.detach() for t in tensors]).to(dtype).clone())
+        def param(*names: str) -> nn.Parameter:
+            return nn.Parameter(torch.cat([weights[prefix + name] for name in names]).to(dtype).clone())
 
-        self.input_norm = param(layer.input_layernorm.weight)
-        self.qkv = param(attn.q_proj.weight, attn.k_proj.weight, attn.v_proj.weight)
-        self.o = param(attn.o_proj.weight)
-        self.post_norm = param(layer.post_attention_layernorm.weight)
-        self.gate_up = param(mlp.gate_proj.weight, mlp.up_proj.weight)
-        self.down = param(mlp.down_proj.weight)
+        self.input_norm = param("input_layernorm.weight")
+        self.qkv = param("self_attn.q_proj.weight", "self_attn.k_proj.weight", "self_attn.v_proj.weight")
+        self.o = param("self_attn.o_proj.weight")
+        self.post_norm = param("post_attention_layernorm.weight")
+        self.gate_up = param("mlp.gate_proj.weight", "mlp.up_proj.weight")
+        self.down = param("mlp.down_proj.weight")
         self._packed: dict[str, torch.Tensor] = {}
 
     def pack(self, batch_hint: int = 64) -> bool:
