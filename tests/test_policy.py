@@ -149,3 +149,52 @@ def test_trained_policy_decides_the_same_in_bf16_as_in_fp32():
     np.testing.assert_allclose(p16, p32, atol=0.05)  # the stated tolerance of the bf16 path (measured: ~0.03)
     clear = np.sort(p32, axis=1)[:, -1] - np.sort(p32, axis=1)[:, -2] > 0.1
     assert (p16.argmax(1) == p32.argmax(1))[clear].all()
+
+
+def _episode_observations(n: int) -> np.ndarray:
+    env = LARLEnv("lane-4-density-2.0", simulator="sumo")  # real consecutive states, cheaply
+    try:
+        obs, _ = env.reset(seed=3)
+        states = [obs]
+        for _ in range(n - 1):
+            obs, *_ = env.step(1)
+            states.append(obs)
+    finally:
+        env.close()
+    return np.asarray(states, dtype=np.float32)
+
+
+@pytest.mark.parametrize("dtype, tolerance", [("float32", 1e-4), ("bfloat16", 0.03)])
+def test_reusing_shared_suffix_tokens_equals_computing_them_afresh(env, dtype, tolerance):
+    """Consecutive decisions reuse the frozen layers' keys/values of the suffix tokens they share
+    with the previous decision (singly and batched) and get the hidden states a fresh pass gives."""
+    policy = make_policy(env, dtype=dtype)
+    extractor, backbone = policy.features_extractor, policy.features_extractor.backbone
+    observations = _episode_observations(8)
+    reused = []
+    for batch in ([0], [1], [2], [3, 4], [5, 1], [7, 0, 6]):  # samples of a batch reuse different lengths
+        tokens = extractor.suffix_tokens(observations[batch])
+        hidden = backbone.frozen_sequences(tokens)
+        reused.append(backbone.reused_tokens)
+        for sequence, ids in zip(hidden, tokens, strict=True):
+            afresh = backbone.frozen_forward(torch.tensor([ids]))[0]
+            error = (sequence.float() - afresh.float()).norm() / afresh.float().norm()
+            assert error < tolerance, f"relative error {error:.2e} with {backbone.reused_tokens} reused tokens"
+    assert reused[0] == 0 and max(reused[1:]) >= 10, reused  # "ego: lane i of n, v m/s\nsame lane: ..." repeats
+    backbone.suffix_cache.clear()
+    assert len(backbone.suffix_cache) == 0
+
+
+def test_suffix_cache_keeps_the_most_recently_used_and_finds_the_longest_shared_prefix():
+    from larl.policy.suffix_cache import CachedSuffix, SuffixCache
+
+    entry = CachedSuffix(torch.zeros(1), torch.zeros(1), torch.zeros(1))
+    cache = SuffixCache(capacity=2)
+    cache.add((1, 2, 3), entry)
+    cache.add((1, 2, 9, 9), entry)
+    assert cache.longest_match((1, 2, 9, 4))[1] == 3 and cache.longest_match((5,)) == (None, 0)
+    cache.longest_match((1, 2, 3))  # (1, 2, 3) is now the most recently used
+    cache.add((7,), entry)
+    assert len(cache) == 2 and cache.longest_match((1, 2, 9))[1] == 2  # (1, 2, 9, 9) was evicted
+    with pytest.raises(ValueError, match="capacity"):
+        SuffixCache(capacity=-1)

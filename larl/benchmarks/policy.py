@@ -4,8 +4,10 @@ All on real observations recorded from ``lane-4-density-2.0`` (lane keep), in on
 
 - decision latency, batch 1, observation → action probabilities, for each optimisation step:
   the plain Hugging Face fp32 forward of the whole prompt (baseline), the lean fp32 layers with
-  the prefix cache, the same in bf16, and bf16 with pre-packed weights (larl's default); where
-  the default's time goes, and its floor (the frozen layers on a one-token suffix);
+  the prefix cache, the same in bf16, bf16 with pre-packed weights, and that with the reuse of
+  the suffix tokens consecutive decisions share (larl's default, decisions in episode order);
+  where the default's time goes, and the floor of one pass (the frozen layers on one token);
+  the variants take turns on each observation and the CPU steal of the run is reported;
 - throughput at batch 8;
 - one PPO epoch over a 256-sample rollout with memoised frozen activations vs recomputing the
   whole backbone for every minibatch;
@@ -24,18 +26,22 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
-from larl.benchmarks.common import machine, summary_ms, write_report
+from larl.benchmarks.common import cpu_ticks, machine, steal_share, summary_ms, write_report
 from larl.config import ACTION_KEEP
 from larl.env import LARLEnv
 from larl.policy.actor_critic import LLMActorCriticPolicy
 from larl.policy.backbone import load_model, reference_features
 from larl.state import decode
+
+PLAIN = "plain fp32, whole prompt (Hugging Face)"
+DEFAULT = "lean bf16, packed weights, prefix cached, suffix reuse (default, consecutive decisions)"
 
 
 def record_observations(n: int) -> tuple[LARLEnv, np.ndarray]:
@@ -54,18 +60,34 @@ def policy_for(env: LARLEnv, dtype: str) -> LLMActorCriticPolicy:
     return LLMActorCriticPolicy(env.observation_space, env.action_space, lambda _: 5e-4, dtype=dtype)
 
 
-def time_decisions(decide, observations: np.ndarray, batch: int) -> list[float]:
-    times = []
-    for start in range(0, len(observations) - batch + 1, batch):
+def interleaved_times(variants: dict[str, tuple[Callable, int]], observations: np.ndarray,
+                      batch: int = 1) -> dict[str, list[float]]:
+    """Wall times of each variant's ``decide(chunk)`` over consecutive chunks of ``observations``,
+    the variants taking turns on each chunk (so drifting machine load hits all of them alike);
+    a variant runs on its first ``limit`` chunks only."""
+    times: dict[str, list[float]] = {name: [] for name in variants}
+    for index, start in enumerate(range(0, len(observations) - batch + 1, batch)):
         chunk = observations[start:start + batch]
-        begin = time.perf_counter()
-        decide(chunk)
-        times.append(time.perf_counter() - begin)
+        for name, (decide, limit) in variants.items():
+            if index < limit:
+                begin = time.perf_counter()
+                decide(chunk)
+                times[name].append(time.perf_counter() - begin)
     return times
 
 
 def fresh(policy: LLMActorCriticPolicy):
-    """Decide without the memo (every observation is new to the policy, as when driving)."""
+    """Decide every observation from scratch: no memo, no reuse of earlier suffixes."""
+    def decide(chunk):
+        policy.clear_cache()
+        policy.features_extractor.backbone.suffix_cache.clear()
+        return policy.action_probabilities(chunk)
+    return decide
+
+
+def driving(policy: LLMActorCriticPolicy):
+    """Decide as a driving policy does (``larl.deciders``): no memo, but consecutive decisions
+    reuse the frozen layers' results for the suffix tokens they share."""
     def decide(chunk):
         policy.clear_cache()
         return policy.action_probabilities(chunk)
@@ -86,27 +108,41 @@ def plain_decide(policy: LLMActorCriticPolicy, hf_model):
 
 
 def decision_parts(policy: LLMActorCriticPolicy, observations: np.ndarray) -> dict[str, dict[str, float]]:
-    """Where a batch-1 decision goes: prompt + tokenizer, frozen layers, trainable top layer, heads;
-    and the frozen layers on a one-token suffix (this design's floor on the machine)."""
+    """Where a batch-1 decision of the driving path goes: prompt + tokenizer, frozen layers (with
+    reuse), trainable top layer, heads; and the frozen layers on a one-token suffix (the floor of
+    one pass through them on this machine)."""
     extractor, backbone = policy.features_extractor, policy.features_extractor.backbone
     parts: dict[str, list[float]] = {"prompt + tokenizer": [], "frozen layers": [], "trainable top layer": [],
                                      "heads": [], "frozen layers, 1-token suffix (floor)": []}
+    backbone.suffix_cache.clear()
     with torch.no_grad():
         for i in range(len(observations)):
             t0 = time.perf_counter()
-            ids, last = extractor.suffix_ids(observations[i:i + 1])
+            tokens = extractor.suffix_tokens(observations[i:i + 1])
             t1 = time.perf_counter()
-            hidden = backbone.frozen_forward(ids)
+            hidden = backbone.frozen_sequences(tokens)[0]
             t2 = time.perf_counter()
-            features = backbone.top_forward(hidden, last)
+            features = backbone.top_forward(hidden[None], torch.tensor([len(hidden) - 1]))
             t3 = time.perf_counter()
             torch.softmax(policy.action_net(policy.mlp_extractor(features)[0]), -1)
             t4 = time.perf_counter()
-            backbone.frozen_forward(ids[:, :1])
+            backbone.frozen_forward(torch.tensor([tokens[0][:1]]))
             t5 = time.perf_counter()
             for name, seconds in zip(parts, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4), strict=True):
                 parts[name].append(seconds)
     return {name: summary_ms(times) for name, times in parts.items()}
+
+
+def reused_share(policy: LLMActorCriticPolicy, observations: np.ndarray) -> float:
+    """Median share of suffix tokens that consecutive batch-1 decisions reuse."""
+    extractor, backbone = policy.features_extractor, policy.features_extractor.backbone
+    backbone.suffix_cache.clear()
+    shares = []
+    for i in range(len(observations)):
+        tokens = extractor.suffix_tokens(observations[i:i + 1])
+        backbone.frozen_sequences(tokens)
+        shares.append(backbone.reused_tokens / len(tokens[0]))
+    return float(np.median(shares[1:]))
 
 
 def ppo_epoch_seconds(policy: LLMActorCriticPolicy, observations: np.ndarray, memoised: bool) -> float:
@@ -214,44 +250,49 @@ def main() -> None:
     args = parser.parse_args()
 
     env, observations = record_observations(args.observations)
+    steal_start = cpu_ticks()
     hf_model = load_model()
     fast = policy_for(env, "bfloat16")
-    fp32 = policy_for(env, "float32")
-    fp32.load_trainable_state_dict(fast.trainable_state_dict())
-    unpacked = policy_for(env, "bfloat16")
-    unpacked.load_trainable_state_dict(fast.trainable_state_dict())
-    for block in unpacked.features_extractor.backbone.frozen:
+    policies = {"fast fresh": policy_for(env, "bfloat16"), "fp32": policy_for(env, "float32"),
+                "unpacked": policy_for(env, "bfloat16")}
+    for policy in policies.values():
+        policy.load_trainable_state_dict(fast.trainable_state_dict())
+    for block in policies["unpacked"].features_extractor.backbone.frozen:
         block.unpack()
-    for policy in (fast, fp32, unpacked):
+    for policy in (fast, *policies.values()):
         fresh(policy)(observations[:2])  # warm-up
 
     variants = {
-        "plain fp32, whole prompt (Hugging Face)": time_decisions(plain_decide(fast, hf_model), observations[:12], 1),
-        "lean fp32, prefix cached": time_decisions(fresh(fp32), observations, 1),
-        "lean bf16, prefix cached": time_decisions(fresh(unpacked), observations, 1),
-        "lean bf16, prefix cached, packed weights (default)": time_decisions(fresh(fast), observations, 1),
+        PLAIN: (plain_decide(fast, hf_model), 12),
+        "lean fp32, prefix cached": (fresh(policies["fp32"]), len(observations)),
+        "lean bf16, prefix cached": (fresh(policies["unpacked"]), len(observations)),
+        "lean bf16, prefix cached, packed weights": (fresh(policies["fast fresh"]), len(observations)),
+        DEFAULT: (driving(fast), len(observations)),
     }
-    latency = {name: summary_ms(t) for name, t in variants.items()}
+    latency = {name: summary_ms(t) for name, t in interleaved_times(variants, observations).items()}
+    reused = reused_share(fast, observations)
     parts = decision_parts(fast, observations)
-    batch8 = time_decisions(fresh(fast), observations, 8)
+    batch8 = interleaved_times({"driving": (driving(fast), len(observations))}, observations, 8)["driving"]
     throughput = 8 / float(np.median(batch8))
-    suffix_tokens = [int(fast.features_extractor.suffix_ids(observations[i:i + 1])[0].shape[1])
-                     for i in range(len(observations))]
+    suffix_tokens = [len(tokens) for tokens in fast.features_extractor.suffix_tokens(observations)]
     memo = ppo_epoch_seconds(fast, observations, memoised=True)
     recompute = ppo_epoch_seconds(fast, observations, memoised=False)
     peak = training_peak_rss_mib(64)
     training = {sim: training_throughput(sim, 256) for sim in ("highway", "sumo")}
     first_load, later_load = load_seconds()
 
-    baseline = latency["plain fp32, whole prompt (Hugging Face)"]["median_ms"]
-    default = latency["lean bf16, prefix cached, packed weights (default)"]["median_ms"]
+    steal = steal_share(steal_start)
+    baseline = latency[PLAIN]["median_ms"]
+    default = latency[DEFAULT]["median_ms"]
     verdict = "met" if default <= 30 and baseline / default >= 10 else "not met"
     lines = [
         "# Policy benchmark (`make bench-policy`)",
         "",
         f"Machine: {machine()}. Command: `make bench-policy` (`python -m larl.benchmarks.policy`).",
         f"{len(observations)} observations from `lane-4-density-2.0`; scenario suffix median "
-        f"{np.median(suffix_tokens):.0f} tokens (prefix cached).",
+        f"{np.median(suffix_tokens):.0f} tokens (prefix cached), of which consecutive decisions share a median "
+        f"{reused:.0%} with the previous one. CPU steal during the run (time the hypervisor gave these "
+        f"cores to other guests): {steal:.0%}. Variants take turns on each observation.",
         "",
         "## Decision latency, batch 1 (observation → action probabilities)",
         "",
@@ -287,7 +328,8 @@ def main() -> None:
         f"Peak resident memory of a training run: {peak:.0f} MiB. Model load: first run (GGUF conversion) "
         f"{first_load:.1f} s, later runs {later_load:.1f} s (process start to a built policy).",
     ]
-    write_report("bench_policy", lines, {"machine": machine(), "latency": latency, "parts": parts,
+    write_report("bench_policy", lines, {"machine": machine(), "cpu_steal": steal, "reused_share": reused,
+                                         "latency": latency, "parts": parts,
                                          "throughput_batch8": throughput,
                                          "ppo_epoch_s": {"memoised": memo, "recompute": recompute},
                                          "training": training, "peak_rss_mib": peak,

@@ -46,9 +46,9 @@ class LLMFeaturesExtractor(BaseFeaturesExtractor):
     def clear_cache(self) -> None:
         self._cache.clear()
 
-    def suffix_ids(self, observations: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
-        """Right-padded suffix token ids (B, T) and the index of each last real token (B,)."""
-        return self.tokenizer.batch([self.template.suffix(decode(row)) for row in observations])
+    def suffix_tokens(self, observations: np.ndarray) -> list[tuple[int, ...]]:
+        """The suffix token ids of each observation's prompt."""
+        return [tuple(self.tokenizer.encode(self.template.suffix(decode(row)))) for row in observations]
 
     def frozen_hidden(self, observations: torch.Tensor) -> list[torch.Tensor]:
         """Per observation, the (T_i, D) hidden states at layer N_f (memoised)."""
@@ -58,10 +58,8 @@ class LLMFeaturesExtractor(BaseFeaturesExtractor):
         if missing:
             if len(self._cache) + len(missing) > self.max_cached:
                 self._cache.clear()
-            ids, last = self.suffix_ids(rows[missing])
-            hidden = self.backbone.frozen_forward(ids)
-            for j, i in enumerate(missing):
-                self._cache[keys[i]] = hidden[j, : int(last[j]) + 1].clone()
+            hidden = self.backbone.frozen_sequences(self.suffix_tokens(rows[missing]))
+            self._cache.update((keys[i], h) for i, h in zip(missing, hidden, strict=True))
         return [self._cache[key] for key in keys]
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:

@@ -5,7 +5,8 @@
 
 The prompt is ``prefix + suffix`` (:mod:`larl.prompt`): the prefix's keys/values in every frozen
 layer and its hidden state at layer N_f are computed once (:meth:`Backbone.set_prefix`). A
-decision runs the frozen layers on the suffix tokens only (:meth:`frozen_forward`); the
+decision runs the frozen layers on the suffix tokens only (:meth:`frozen_forward`), and only on
+those it does not share with a recent decision's suffix (:meth:`frozen_sequences`); the
 trainable part (:meth:`top_forward`) needs, in its last layer, only the query of the last real
 token (the one the heads read) and the keys/values of the tokens it sees.
 
@@ -22,6 +23,7 @@ import torch
 from torch import nn
 
 from larl.policy.llama import LlamaBlock, rms_norm, rotary_tables
+from larl.policy.suffix_cache import CachedSuffix, SuffixCache
 from larl.policy.weights import DecoderShape, load_weights, model_dir
 
 DTYPES = {"bfloat16": torch.bfloat16, "float32": torch.float32}
@@ -39,7 +41,7 @@ class Backbone(nn.Module):
     """Embedding + frozen decoder layers + trainable decoder layers + final norm."""
 
     def __init__(self, shape: DecoderShape, weights: dict[str, torch.Tensor], trainable_layers: int = 1,
-                 frozen_dtype: str = "bfloat16", max_positions: int = 1024) -> None:
+                 frozen_dtype: str = "bfloat16", max_positions: int = 1024, suffix_cache: int = 64) -> None:
         super().__init__()
         if not 1 <= trainable_layers <= shape.n_layers:
             raise ValueError(f"trainable_layers must be in 1..{shape.n_layers}, got {trainable_layers}")
@@ -67,6 +69,8 @@ class Backbone(nn.Module):
         self.register_buffer("sin", sin, persistent=False)
         self.prefix_kv: list[tuple[torch.Tensor, torch.Tensor]] = []
         self.prefix_hidden: torch.Tensor | None = None
+        self.suffix_cache = SuffixCache(suffix_cache)
+        self.reused_tokens = 0  # suffix tokens (all samples) that the last frozen_sequences call reused
 
     @property
     def frozen_dtype(self) -> torch.dtype:
@@ -83,6 +87,7 @@ class Backbone(nn.Module):
         t = ids.numel()
         cos, sin = self.cos[:t].to(x.dtype), self.sin[:t].to(x.dtype)
         self.prefix_kv = []
+        self.suffix_cache.clear()
         for block in self.frozen:
             x, kv = block(x, cos, sin)
             self.prefix_kv.append(kv)
@@ -98,18 +103,80 @@ class Backbone(nn.Module):
         mask[:, p:] = torch.triu(torch.full((t, t), float("-inf"), dtype=dtype), diagonal=1)
         return mask
 
-    @torch.no_grad()
-    def frozen_forward(self, ids: torch.Tensor) -> torch.Tensor:
-        """Hidden states (B, T, D) at layer N_f of right-padded suffix token ids (B, T)."""
+    def _frozen_pass(self, ids: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor, mask: torch.Tensor,
+                     reused: tuple[torch.Tensor, torch.Tensor] | None = None,
+                     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Frozen layers on new suffix tokens ``ids`` (B, T) after the prefix and, if given,
+        ``reused`` suffix keys/values (each (L, B, H_kv, R, d)); ``cos``/``sin`` are the new tokens'
+        rotary tables, ``mask`` the additive attention mask over [prefix, reused, new]. Returns
+        the hidden states (B, T, D) at layer N_f and this pass's keys and values (each
+        (L, B, H_kv, T, d))."""
         if self.prefix_hidden is None:
             raise RuntimeError("call set_prefix() first")
-        p, t = self.prefix_len, ids.shape[1]
         x = self.embed(ids)
-        cos, sin = self.cos[p:p + t].to(x.dtype), self.sin[p:p + t].to(x.dtype)
-        mask = self._suffix_mask(t, x.dtype)
-        for block, past in zip(self.frozen, self.prefix_kv, strict=True):
-            x, _ = block(x, cos, sin, past, mask)
-        return x
+        cos, sin, mask = cos.to(x.dtype), sin.to(x.dtype), mask.to(x.dtype)
+        keys, values = [], []
+        for layer, (block, past) in enumerate(zip(self.frozen, self.prefix_kv, strict=True)):
+            if reused is not None:
+                past = tuple(torch.cat([cached.expand(ids.shape[0], -1, -1, -1), extra[layer]], dim=2)
+                             for cached, extra in zip(past, reused, strict=True))
+            x, (k, v) = block(x, cos, sin, past, mask)
+            keys.append(k)
+            values.append(v)
+        return x, torch.stack(keys), torch.stack(values)
+
+    @torch.no_grad()
+    def frozen_forward(self, ids: torch.Tensor) -> torch.Tensor:
+        """Hidden states (B, T, D) at layer N_f of right-padded suffix token ids (B, T), computed
+        afresh (no reuse)."""
+        p, t = self.prefix_len, ids.shape[1]
+        return self._frozen_pass(ids, self.cos[p:p + t], self.sin[p:p + t], self._suffix_mask(t))[0]
+
+    @torch.no_grad()
+    def frozen_sequences(self, suffixes: list[tuple[int, ...]]) -> list[torch.Tensor]:
+        """Hidden states (T_i, D) at layer N_f of each suffix (token ids), reusing the frozen
+        layers' results for the longest token prefix each shares with a recent suffix
+        (:mod:`larl.policy.suffix_cache`); at least each suffix's last token is computed anew.
+
+        Sample i reuses r_i tokens and computes its other n_i: the pass runs on the new tokens
+        (B, max n_i) at their own positions, after the prefix and the reused keys/values padded
+        to max r_i, with a per-sample mask that hides the padding."""
+        matches = [self.suffix_cache.longest_match(tokens) for tokens in suffixes]
+        reuse = [min(n, len(tokens) - 1) for tokens, (_, n) in zip(suffixes, matches, strict=True)]
+        b, r_max, p = len(suffixes), max(reuse), self.prefix_len
+        t = max(len(tokens) - r for tokens, r in zip(suffixes, reuse, strict=True))
+        ids = torch.zeros(b, t, dtype=torch.long)  # right-padded: padding never reaches a real token
+        positions = torch.zeros(b, t, dtype=torch.long)
+        mask = torch.zeros(b, 1, t, p + r_max + t)
+        mask[..., p + r_max:] = torch.triu(torch.full((t, t), float("-inf")), diagonal=1)
+        for row, (tokens, r) in enumerate(zip(suffixes, reuse, strict=True)):
+            ids[row, :len(tokens) - r] = torch.tensor(tokens[r:])
+            positions[row] = p + r + torch.arange(t)
+            mask[row, ..., p + r:p + r_max] = float("-inf")
+        reused = None
+        if r_max > 0:
+            kv = self.frozen[0].n_kv, self.frozen[0].head_dim
+            reused = tuple(torch.zeros(len(self.frozen), b, *kv[:1], r_max, kv[1], dtype=self.frozen_dtype)
+                           for _ in range(2))
+            for row, ((entry, _), r) in enumerate(zip(matches, reuse, strict=True)):
+                if r > 0:
+                    reused[0][:, row, :, :r] = entry.keys[:, :, :r]
+                    reused[1][:, row, :, :r] = entry.values[:, :, :r]
+        hidden, keys, values = self._frozen_pass(ids, self.cos[positions][:, None], self.sin[positions][:, None],
+                                                 mask, reused)
+        sequences = []
+        for j, (tokens, (entry, _), r) in enumerate(zip(suffixes, matches, reuse, strict=True)):
+            n = len(tokens) - r
+            h, k, v = hidden[j, :n], keys[:, j, :, :n], values[:, j, :, :n]
+            if r > 0:
+                h, k, v = (torch.cat([entry.hidden[:r], h]), torch.cat([entry.keys[:, :, :r], k], dim=2),
+                           torch.cat([entry.values[:, :, :r], v], dim=2))
+            else:
+                h, k, v = h.clone(), k.clone(), v.clone()  # not views that pin the whole batch
+            self.suffix_cache.add(tokens, CachedSuffix(k, v, h))
+            sequences.append(h)
+        self.reused_tokens = sum(reuse)
+        return sequences
 
     def top_forward(self, suffix_hidden: torch.Tensor, last: torch.Tensor) -> torch.Tensor:
         """Features (B, D) in fp32: the trainable layers and final norm at token ``last`` (B,)."""
