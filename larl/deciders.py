@@ -71,18 +71,22 @@ class PolicyDecider:
 
     name = "larl"
 
-    def __init__(self, checkpoint: Path, observation_space, action_space) -> None:
+    def __init__(self, checkpoint: Path, observation_space, action_space, compile: bool = False) -> None:
         from larl.policy.actor_critic import load_policy
 
         self.policy = load_policy(checkpoint, observation_space, action_space)
+        if compile:
+            self.policy.compile_backbone()
 
     def decide(self, observations: np.ndarray) -> np.ndarray:
         self.policy.clear_cache()  # every observation is new while driving
         return np.argmax(self.policy.action_probabilities(np.asarray(observations)), axis=1)
 
 
-def make_decider(name: str, observation_space, action_space, checkpoint: Path | None = None) -> Decider:
-    """The registered decider ``name`` (``larl`` needs ``checkpoint``)."""
+def make_decider(name: str, observation_space, action_space, checkpoint: Path | None = None,
+                 compile: bool = False) -> Decider:
+    """The registered decider ``name`` (``larl`` needs ``checkpoint``; ``compile`` compiles its
+    frozen layers)."""
     if name == "keep":
         return KeepDecider()
     if name == "rule":
@@ -90,5 +94,5 @@ def make_decider(name: str, observation_space, action_space, checkpoint: Path | 
     if name == "larl":
         if checkpoint is None:
             raise ValueError("the larl decider needs a checkpoint")
-        return PolicyDecider(Path(checkpoint), observation_space, action_space)
+        return PolicyDecider(Path(checkpoint), observation_space, action_space, compile)
     raise ValueError(f"unknown decider {name!r}; known: {', '.join(DECIDERS)}")

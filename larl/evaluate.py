@@ -57,6 +57,7 @@ class RunSpec:
     checkpoint: str | None
     planner: str
     duration: float | None  # [s] override of the scenarios' durations (None: the paper's)
+    compile: bool = False  # LA-RL: frozen layers compiled by TorchInductor (larl.policy.backbone)
 
     def env(self, scenario: str):
         from larl.env import LARLEnv
@@ -81,6 +82,8 @@ def run_config(spec: RunSpec, checkpoint: dict | None = None) -> dict:
               "duration": spec.duration, "metrics_version": METRICS_VERSION,
               "checkpoint_sha256": digest, "checkpoint_training": training,
               "sumo": dataclasses.asdict(SumoConfig()) if spec.sim == "sumo" else None}
+    if spec.compile:  # the compiled kernels round differently from eager bf16: never mixed in one directory
+        config["compiled_backbone"] = True
     canonical = json.dumps(config, sort_keys=True)
     return {**config, "hash": hashlib.sha256(canonical.encode()).hexdigest()[:16]}
 
@@ -161,7 +164,8 @@ class Driver:
         envs = self.envs_for(tracks[0].scenario, len(tracks))
         if self.decider is None:
             self.decider = make_decider(self.spec.decider, envs[0].observation_space, envs[0].action_space,
-                                        None if self.spec.checkpoint is None else Path(self.spec.checkpoint))
+                                        None if self.spec.checkpoint is None else Path(self.spec.checkpoint),
+                                        compile=self.spec.compile)
         active = []
         for track, env in zip(tracks, envs, strict=True):
             obs, _ = env.reset(seed=track.seed)
@@ -352,6 +356,9 @@ def parse_args(argv: list[str] | None):
     parser.add_argument("--backend", default="local", choices=("local", "ray"))
     parser.add_argument("--ray-address", default=None, help="an existing Ray cluster (default: start a local one)")
     parser.add_argument("--out", type=Path, default=None, help="run directory (default eval/results/runs/<...>)")
+    parser.add_argument("--compile", action="store_true",
+                        help="LA-RL: compile the frozen layers (TorchInductor; minutes of compilation per worker, "
+                             "then ~1.7x faster decisions on CPU)")
     parser.add_argument("--video", type=int, default=None, metavar="TRACK",
                         help="write a video and snapshot strip of track TRACK of the (single) scenario")
     args = parser.parse_args(argv)
@@ -366,6 +373,8 @@ def parse_args(argv: list[str] | None):
             parser.error(f"{name} must be >= 1, got {value}")
     if args.duration is not None and not args.duration > 0:
         parser.error(f"--duration must be positive, got {args.duration}")
+    if args.compile and args.decider != "larl":
+        parser.error("--compile applies to the larl decider only")
     if args.video is not None and len(args.scenario or []) != 1:
         parser.error("--video needs exactly one --scenario")
     return args
@@ -373,14 +382,14 @@ def parse_args(argv: list[str] | None):
 
 def default_out(spec: RunSpec, protocol: str | None, scenarios: list[str] | None) -> Path:
     scope = protocol or ("+".join(scenarios) if scenarios else "all")
-    variant = "" if spec.planner == "slack" else f"__{spec.planner}"
+    variant = ("" if spec.planner == "slack" else f"__{spec.planner}") + ("__compiled" if spec.compile else "")
     return RUNS / f"{spec.sim}__{spec.decider}__{scope}{variant}"
 
 
 def main(argv: list[str] | None = None):
     args = parse_args(argv)
     spec = RunSpec(sim=args.sim, decider=args.decider, planner=args.planner, duration=args.duration,
-                   checkpoint=str(args.checkpoint) if args.decider == "larl" else None)
+                   checkpoint=str(args.checkpoint) if args.decider == "larl" else None, compile=args.compile)
     tracks = select_tracks(args.protocol, args.scenario, args.tracks)
     checkpoint = None
     if spec.decider == "larl":  # a missing, corrupt or mismatched checkpoint fails here, before any writing

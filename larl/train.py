@@ -52,6 +52,8 @@ class TrainArgs:
     n_steps: int = field(default=PPOConfig.n_steps, metadata={"help": "rollout length per environment"})
     n_epochs: int = field(default=PPOConfig.n_epochs, metadata={"help": "PPO epochs per update"})
     resume: bool = field(default=False, metadata={"help": "continue the run in --out from its last checkpoint"})
+    compile: bool = field(default=False, metadata={"help": "compile the frozen layers (TorchInductor: minutes of "
+                                                           "compilation, then faster decisions)"})
 
 
 def parse_args(argv: list[str] | None = None) -> TrainArgs:
@@ -85,6 +87,8 @@ def build_model(args: TrainArgs, env, out: Path) -> PPO:
                 max_grad_norm=ppo.max_grad_norm, policy_kwargs=policy_kwargs(args), seed=args.seed, device="cpu",
                 verbose=0)
     model.set_logger(configure(str(out), ["csv", "tensorboard"]))
+    if args.compile:
+        model.policy.compile_backbone()
     return model
 
 
@@ -217,7 +221,8 @@ def resolve_run(args: TrainArgs) -> tuple[TrainArgs, Path, dict | None]:
         out = Path(args.out)
         checkpoint = load_checkpoint(out / CHECKPOINT)
         saved = TrainArgs(**checkpoint["config"]["args"])
-        return dataclasses.replace(saved, timesteps=args.timesteps, resume=True, out=str(out)), out, checkpoint
+        return (dataclasses.replace(saved, timesteps=args.timesteps, resume=True, out=str(out), compile=args.compile),
+                out, checkpoint)
     get_scenario(args.scenario)  # fail fast on a bad name
     out = Path(args.out or f"runs/{args.scenario}__larl__{args.seed}__{time.strftime('%Y%m%d-%H%M%S')}")
     if (out / CHECKPOINT).exists():

@@ -57,7 +57,8 @@ def test_a_killed_run_resumes_to_the_same_table(tmp_path, sim):
 
 
 def test_bad_input_is_a_clear_error_and_overwrites_nothing(tmp_path):
-    for bad in (["--decider", "dilu"], ["--protocol", "five-lane"], ["--tracks", "0"], ["--duration", "-1"]):
+    for bad in (["--decider", "dilu"], ["--protocol", "five-lane"], ["--tracks", "0"], ["--duration", "-1"],
+                ["--decider", "keep", "--compile"]):
         with pytest.raises(SystemExit):
             main([*bad, "--out", str(tmp_path / "x")])
     with pytest.raises(ValueError, match="lane-7"):
@@ -117,3 +118,18 @@ def test_video_and_report(tmp_path):
     assert any("quoted, not reproduced" in line for line in lines)
     with pytest.raises(SystemExit, match="no evaluation runs"):
         build(tmp_path / "empty", tmp_path / "r2", readme=None)
+
+
+def test_compiled_runs_never_share_a_directory_with_eager_ones():
+    """Compiled kernels round differently from eager bf16, so ``--compile`` is part of the run's
+    configuration (its own hash and directory); the eager configuration's hash is unchanged by it."""
+    from larl.evaluate import RunSpec, default_out, run_config
+
+    checkpoint = load_checkpoint(DEFAULT_CHECKPOINT)
+    eager = RunSpec(sim="highway", decider="larl", checkpoint=str(DEFAULT_CHECKPOINT), planner="slack", duration=None)
+    compiled = RunSpec(**{**eager.__dict__, "compile": True})
+    assert run_config(eager, checkpoint)["hash"] != run_config(compiled, checkpoint)["hash"]
+    assert "compiled_backbone" not in run_config(eager, checkpoint)
+    assert default_out(compiled, "challenging", None).name == "highway__larl__challenging__compiled"
+    committed = json.loads((default_out(eager, None, None) / "config.json").read_text())
+    assert committed["hash"] == run_config(eager, checkpoint)["hash"]  # committed runs still resume

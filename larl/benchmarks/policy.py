@@ -6,6 +6,7 @@ All on real observations recorded from ``lane-4-density-2.0`` (lane keep), in on
   the plain Hugging Face fp32 forward of the whole prompt (baseline), the lean fp32 layers with
   the prefix cache, the same in bf16, bf16 with pre-packed weights, and that with the reuse of
   the suffix tokens consecutive decisions share (larl's default, decisions in episode order);
+  the default with its frozen layers compiled (``--compile``, compilation time reported);
   where the default's time goes, and the floor of one pass (the frozen layers on one token);
   the variants take turns on each observation and the CPU steal of the run is reported;
 - throughput at batch 8;
@@ -42,6 +43,7 @@ from larl.state import decode
 
 PLAIN = "plain fp32, whole prompt (Hugging Face)"
 DEFAULT = "lean bf16, packed weights, prefix cached, suffix reuse (default, consecutive decisions)"
+COMPILED = "the same, frozen layers compiled (`--compile`)"
 
 
 def record_observations(n: int) -> tuple[LARLEnv, np.ndarray]:
@@ -54,6 +56,23 @@ def record_observations(n: int) -> tuple[LARLEnv, np.ndarray]:
         if terminated or truncated:
             obs, _ = env.reset(seed=len(observations))
     return env, np.asarray(observations, dtype=np.float32)
+
+
+def record_tracks(env: LARLEnv, tracks: int, steps: int) -> np.ndarray:
+    """Observations (steps × tracks, obs_dim) of ``tracks`` lane-keep tracks (seeds 100, 101, …)
+    stepped in lock-step, ordered step by step: consecutive chunks of ``tracks`` rows are the
+    batches an evaluation worker decides together."""
+    runs = []
+    for track in range(tracks):
+        obs, _ = env.reset(seed=100 + track)
+        run = [obs]
+        while len(run) < steps:
+            obs, _, terminated, truncated, _ = env.step(ACTION_KEEP)
+            if terminated or truncated:
+                obs, _ = env.reset(seed=1000 + 100 * track + len(run))
+            run.append(obs)
+        runs.append(run)
+    return np.asarray([runs[k][t] for t in range(steps) for k in range(tracks)], dtype=np.float32)
 
 
 def policy_for(env: LARLEnv, dtype: str) -> LLMActorCriticPolicy:
@@ -150,6 +169,7 @@ def ppo_epoch_seconds(policy: LLMActorCriticPolicy, observations: np.ndarray, me
     obs = torch.as_tensor(observations)
     actions = torch.ones(len(obs), dtype=torch.long)
     policy.clear_cache()
+    policy.features_extractor.backbone.suffix_cache.clear()
     with torch.no_grad():
         policy(obs)  # the rollout pass fills the memo
     policy.set_training_mode(True)
@@ -157,6 +177,7 @@ def ppo_epoch_seconds(policy: LLMActorCriticPolicy, observations: np.ndarray, me
     for i in range(0, len(obs), 32):
         if not memoised:
             policy.clear_cache()
+            policy.features_extractor.backbone.suffix_cache.clear()
         values, log_prob, _ = policy.evaluate_actions(obs[i:i + 32], actions[i:i + 32])
         loss = -(log_prob.mean()) + 0.5 * values.pow(2).mean()
         policy.optimizer.zero_grad()
@@ -254,13 +275,21 @@ def main() -> None:
     hf_model = load_model()
     fast = policy_for(env, "bfloat16")
     policies = {"fast fresh": policy_for(env, "bfloat16"), "fp32": policy_for(env, "float32"),
-                "unpacked": policy_for(env, "bfloat16")}
+                "unpacked": policy_for(env, "bfloat16"), "compiled": policy_for(env, "bfloat16")}
     for policy in policies.values():
         policy.load_trainable_state_dict(fast.trainable_state_dict())
     for block in policies["unpacked"].features_extractor.backbone.frozen:
         block.unpack()
+    policies["compiled"].compile_backbone()
+    tracks = record_tracks(env, 8, 8)
+    compile_s = {}
+    for batch in (1, 8):  # warm-up; for the compiled policy, its two graphs' compilation
+        begin = time.perf_counter()
+        fresh(policies["compiled"])(tracks[:batch])
+        compile_s[batch] = time.perf_counter() - begin
     for policy in (fast, *policies.values()):
-        fresh(policy)(observations[:2])  # warm-up
+        fresh(policy)(observations[-2:])
+        policy.features_extractor.backbone.suffix_cache.clear()
 
     variants = {
         PLAIN: (plain_decide(fast, hf_model), 12),
@@ -268,12 +297,16 @@ def main() -> None:
         "lean bf16, prefix cached": (fresh(policies["unpacked"]), len(observations)),
         "lean bf16, prefix cached, packed weights": (fresh(policies["fast fresh"]), len(observations)),
         DEFAULT: (driving(fast), len(observations)),
+        COMPILED: (driving(policies["compiled"]), len(observations)),
     }
     latency = {name: summary_ms(t) for name, t in interleaved_times(variants, observations).items()}
     reused = reused_share(fast, observations)
     parts = decision_parts(fast, observations)
-    batch8 = interleaved_times({"driving": (driving(fast), len(observations))}, observations, 8)["driving"]
-    throughput = 8 / float(np.median(batch8))
+    fast.features_extractor.backbone.suffix_cache.clear()
+    policies["compiled"].features_extractor.backbone.suffix_cache.clear()
+    batch8 = interleaved_times({"fresh": (fresh(policies["fast fresh"]), 8), "driving": (driving(fast), 8),
+                                "compiled": (driving(policies["compiled"]), 8)}, tracks, 8)
+    throughput = {name: 8 / float(np.median(times[1:])) for name, times in batch8.items()}
     suffix_tokens = [len(tokens) for tokens in fast.features_extractor.suffix_tokens(observations)]
     memo = ppo_epoch_seconds(fast, observations, memoised=True)
     recompute = ppo_epoch_seconds(fast, observations, memoised=False)
@@ -283,8 +316,11 @@ def main() -> None:
 
     steal = steal_share(steal_start)
     baseline = latency[PLAIN]["median_ms"]
-    default = latency[DEFAULT]["median_ms"]
-    verdict = "met" if default <= 30 and baseline / default >= 10 else "not met"
+    default, compiled = latency[DEFAULT]["median_ms"], latency[COMPILED]["median_ms"]
+
+    def verdict(ms: float) -> str:
+        return "met" if ms <= 30 and baseline / ms >= 10 else "not met"
+
     lines = [
         "# Policy benchmark (`make bench-policy`)",
         "",
@@ -302,8 +338,12 @@ def main() -> None:
           for name, r in latency.items()],
         "",
         f"Default path: **{default:.1f} ms** per decision, **{baseline / default:.1f}x** faster than the plain "
-        f"fp32 forward (target ≤ 30 ms and ≥ 10x: {verdict}).",
-        f"Throughput at batch 8: {throughput:.1f} decisions/s.",
+        f"fp32 forward (target ≤ 30 ms and ≥ 10x: {verdict(default)}). With `--compile`: **{compiled:.1f} ms**, "
+        f"**{baseline / compiled:.1f}x** ({verdict(compiled)}), after compiling for {compile_s[1]:.0f} s (batch 1) "
+        f"and {compile_s[8]:.0f} s (batch ≥ 2) in this process.",
+        f"Throughput at batch 8 (8 tracks in lock-step, 7 consecutive steps, as an evaluation worker decides "
+        f"them): {throughput['driving']:.1f} decisions/s with suffix reuse, {throughput['fresh']:.1f} without, "
+        f"{throughput['compiled']:.1f} with suffix reuse and `--compile`.",
         "",
         "Where the default path's time goes (medians, batch 1):",
         "",
@@ -330,7 +370,7 @@ def main() -> None:
     ]
     write_report("bench_policy", lines, {"machine": machine(), "cpu_steal": steal, "reused_share": reused,
                                          "latency": latency, "parts": parts,
-                                         "throughput_batch8": throughput,
+                                         "throughput_batch8": throughput, "compile_s": compile_s,
                                          "ppo_epoch_s": {"memoised": memo, "recompute": recompute},
                                          "training": training, "peak_rss_mib": peak,
                                          "load_s": {"first": first_load, "later": later_load},

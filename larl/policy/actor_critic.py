@@ -138,6 +138,10 @@ class LLMActorCriticPolicy(ActorCriticPolicy):
     def clear_cache(self) -> None:
         self.features_extractor.clear_cache()
 
+    def compile_backbone(self) -> None:
+        """Compile the frozen layers (:meth:`larl.policy.backbone.Backbone.compile_frozen`)."""
+        self.features_extractor.backbone.compile_frozen()
+
     def action_probabilities(self, observations: np.ndarray) -> np.ndarray:
         """π(a|s) for a batch of observations (B, obs_dim), as numpy (B, 3)."""
         with torch.no_grad():

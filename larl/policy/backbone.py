@@ -67,10 +67,14 @@ class Backbone(nn.Module):
         cos, sin = rotary_tables(shape.head_dim, shape.rope_theta, max_positions)
         self.register_buffer("cos", cos, persistent=False)
         self.register_buffer("sin", sin, persistent=False)
-        self.prefix_kv: list[tuple[torch.Tensor, torch.Tensor]] = []
+        # the prefix's keys and values in every frozen layer, (L, 1, H_kv, P, d) each: buffers, so that a
+        # compiled pass treats their shapes (and so the prefix length) as static
+        self.register_buffer("prefix_keys", None, persistent=False)
+        self.register_buffer("prefix_values", None, persistent=False)
         self.prefix_hidden: torch.Tensor | None = None
         self.suffix_cache = SuffixCache(suffix_cache)
         self.reused_tokens = 0  # suffix tokens (all samples) that the last frozen_sequences call reused
+        self._compiled_pass = None
 
     @property
     def frozen_dtype(self) -> torch.dtype:
@@ -86,12 +90,13 @@ class Backbone(nn.Module):
         x = self.embed(ids[None])
         t = ids.numel()
         cos, sin = self.cos[:t].to(x.dtype), self.sin[:t].to(x.dtype)
-        self.prefix_kv = []
         self.suffix_cache.clear()
+        keys, values = [], []
         for block in self.frozen:
-            x, kv = block(x, cos, sin)
-            self.prefix_kv.append(kv)
-        self.prefix_hidden = x
+            x, (k, v) = block(x, cos, sin)
+            keys.append(k)
+            values.append(v)
+        self.prefix_keys, self.prefix_values, self.prefix_hidden = torch.stack(keys), torch.stack(values), x
 
     def _suffix_mask(self, t: int, dtype: torch.dtype = torch.float32) -> torch.Tensor:
         """(T, P + T) additive mask: every suffix query sees the whole prefix and the suffix causally.
@@ -116,7 +121,8 @@ class Backbone(nn.Module):
         x = self.embed(ids)
         cos, sin, mask = cos.to(x.dtype), sin.to(x.dtype), mask.to(x.dtype)
         keys, values = [], []
-        for layer, (block, past) in enumerate(zip(self.frozen, self.prefix_kv, strict=True)):
+        for layer, block in enumerate(self.frozen):
+            past = self.prefix_keys[layer], self.prefix_values[layer]
             if reused is not None:
                 past = tuple(torch.cat([cached.expand(ids.shape[0], -1, -1, -1), extra[layer]], dim=2)
                              for cached, extra in zip(past, reused, strict=True))
@@ -124,6 +130,40 @@ class Backbone(nn.Module):
             keys.append(k)
             values.append(v)
         return x, torch.stack(keys), torch.stack(values)
+
+    @property
+    def compiled(self) -> bool:
+        return self._compiled_pass is not None
+
+    def compile_frozen(self, mode: str = "max-autotune") -> None:
+        """Compile the frozen layers' pass of :meth:`frozen_sequences` with TorchInductor (opt-in:
+        ``--compile``): the frozen bf16 weights become constants of the graph (``freezing``:
+        oneDNN-packed, AMX GEMMs) and the elementwise ops (norms, rotary, SwiGLU, residuals) are
+        fused. One graph for batch 1 and one for larger batches, dynamic in the token counts;
+        each costs minutes of compilation in a new process (less once TorchInductor's on-disk
+        cache holds it), so it pays off in long runs only."""
+        import torch._inductor.config as inductor_config
+        import torch.fx.experimental._config as shape_config
+
+        if self.frozen_dtype != torch.bfloat16:
+            raise ValueError("compile_frozen is for the bf16 frozen layers")
+        inductor_config.freezing = True
+        shape_config.use_duck_shape = False  # equal sizes (say R = H_kv) must not become one symbol
+        for block in self.frozen:
+            block.unpack()  # TorchInductor packs the weights itself
+        compiled = torch.compile(self._frozen_pass, mode=mode)
+
+        def frozen_pass(ids, cos, sin, mask, reused):
+            """The compiled pass, told which sizes vary: tokens T, reused slots R, keys S = P + R + T,
+            and the batch B where it is above 1 (batch 1 has its own graph)."""
+            sizes = [(ids, 0, (1,)), (cos, 0, (2,)), (sin, 0, (2,)), (mask, 0, (2, 3)),
+                     (reused[0], 1, (3,)), (reused[1], 1, (3,))]
+            for tensor, batch_dim, dims in sizes:
+                for dim in dims + ((batch_dim,) if ids.shape[0] > 1 else ()):
+                    torch._dynamo.mark_dynamic(tensor, dim)
+            return compiled(ids, cos, sin, mask, reused)
+
+        self._compiled_pass = frozen_pass
 
     @torch.no_grad()
     def frozen_forward(self, ids: torch.Tensor) -> torch.Tensor:
@@ -143,8 +183,12 @@ class Backbone(nn.Module):
         to max r_i, with a per-sample mask that hides the padding."""
         matches = [self.suffix_cache.longest_match(tokens) for tokens in suffixes]
         reuse = [min(n, len(tokens) - 1) for tokens, (_, n) in zip(suffixes, matches, strict=True)]
-        b, r_max, p = len(suffixes), max(reuse), self.prefix_len
-        t = max(len(tokens) - r for tokens, r in zip(suffixes, reuse, strict=True))
+        # a compiled pass gets at least 2 reused slots and 2 new tokens (masked padding): sizes 0
+        # and 1 would each specialise another graph
+        pad = 0 if self._compiled_pass is None else 2
+        b, p = len(suffixes), self.prefix_len
+        r_max = max(max(reuse), pad)
+        t = max(max(len(tokens) - r for tokens, r in zip(suffixes, reuse, strict=True)), pad)
         ids = torch.zeros(b, t, dtype=torch.long)  # right-padded: padding never reaches a real token
         positions = torch.zeros(b, t, dtype=torch.long)
         mask = torch.zeros(b, 1, t, p + r_max + t)
@@ -162,8 +206,9 @@ class Backbone(nn.Module):
                 if r > 0:
                     reused[0][:, row, :, :r] = entry.keys[:, :, :r]
                     reused[1][:, row, :, :r] = entry.values[:, :, :r]
-        hidden, keys, values = self._frozen_pass(ids, self.cos[positions][:, None], self.sin[positions][:, None],
-                                                 mask, reused)
+        frozen_pass = self._compiled_pass or self._frozen_pass
+        hidden, keys, values = frozen_pass(ids, self.cos[positions][:, None], self.sin[positions][:, None],
+                                           mask, reused)
         sequences = []
         for j, (tokens, (entry, _), r) in enumerate(zip(suffixes, matches, reuse, strict=True)):
             n = len(tokens) - r

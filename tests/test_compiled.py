@@ -1,0 +1,54 @@
+"""The compiled frozen pass (``--compile``) against the eager one, on a small random Llama.
+
+The graph and its dynamic shapes are the same for any size of model, so a 3-layer model checks
+them in seconds of compilation instead of minutes; the benchmark times the real one."""
+
+from __future__ import annotations
+
+import torch
+
+from larl.policy.backbone import Backbone
+from larl.policy.weights import DecoderShape
+
+SHAPE = DecoderShape(hidden_size=64, n_layers=3, n_heads=4, n_kv_heads=2, head_dim=16, rms_norm_eps=1e-5,
+                     rope_theta=10000.0)
+
+
+def small_llama_weights(vocab: int = 64) -> dict[str, torch.Tensor]:
+    generator = torch.Generator().manual_seed(0)
+
+    def randn(*size: int, scale: float = 0.1) -> torch.Tensor:
+        return torch.randn(*size, generator=generator) * scale
+
+    d, kv, mlp = SHAPE.hidden_size, SHAPE.n_kv_heads * SHAPE.head_dim, 2 * SHAPE.hidden_size
+    weights = {"model.embed_tokens.weight": randn(vocab, d, scale=1.0), "model.norm.weight": 1 + randn(d)}
+    for i in range(SHAPE.n_layers):
+        for name, size in (("input_layernorm", (d,)), ("post_attention_layernorm", (d,))):
+            weights[f"model.layers.{i}.{name}.weight"] = 1 + randn(*size)
+        for name, size in (("self_attn.q_proj", (d, d)), ("self_attn.k_proj", (kv, d)), ("self_attn.v_proj", (kv, d)),
+                           ("self_attn.o_proj", (d, d)), ("mlp.gate_proj", (mlp, d)), ("mlp.up_proj", (mlp, d)),
+                           ("mlp.down_proj", (d, mlp))):
+            weights[f"model.layers.{i}.{name}.weight"] = randn(*size)
+    return weights
+
+
+def test_compiled_frozen_pass_matches_eager_for_batches_and_reuse():
+    weights = small_llama_weights()
+    eager, compiled = (Backbone(SHAPE, weights, trainable_layers=1, frozen_dtype="bfloat16") for _ in range(2))
+    prefix = torch.arange(3, 23)
+    for backbone in (eager, compiled):
+        backbone.set_prefix(prefix)
+    compiled.compile_frozen()
+    torch._dynamo.utils.counters.clear()
+    base = (5, 6, 7, 8, 9, 10, 11, 12)
+    decisions = [  # batches of suffixes: fresh, sharing a prefix with a cached one, exact repeats, varied lengths
+        [base], [base[:5] + (40, 41, 42)], [base, base[:2] + (30,) * 9, (50, 51)], [base[:6] + (33,)],
+        [(60,) * 4, base[:5] + (40, 41, 42, 43)],
+    ]
+    for batch in decisions:
+        for got, want in zip(compiled.frozen_sequences(batch), eager.frozen_sequences(batch), strict=True):
+            assert got.shape == want.shape
+            error = (got.float() - want.float()).norm() / want.float().norm()
+            assert error < 0.02, f"compiled differs from eager by {error:.3f} (relative)"
+    assert compiled.reused_tokens > 0
+    assert torch._dynamo.utils.counters["stats"]["unique_graphs"] <= 2  # batch 1 and batch ≥ 2, any lengths
