@@ -393,11 +393,10 @@ def main(argv: list[str] | None = None):
     tracks = select_tracks(args.protocol, args.scenario, args.tracks)
     checkpoint = None
     if spec.decider == "larl":  # a missing, corrupt or mismatched checkpoint fails here, before any writing
+        from larl.env import spaces
         from larl.policy.actor_critic import check_checkpoint
 
-        env = spec.env(tracks[0].scenario)
-        checkpoint = check_checkpoint(spec.checkpoint, env.observation_space)
-        env.close()
+        checkpoint = check_checkpoint(spec.checkpoint, spaces()[0])
     if args.video is not None:
         from larl.render import write_video
 
