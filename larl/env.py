@@ -24,10 +24,9 @@ from larl.sims import make_simulator
 from larl.state import TrafficState, encode, observation_size
 
 
-def spaces(max_vehicles: int | None = None) -> tuple[gym.spaces.Box, gym.spaces.Discrete]:
+def spaces(max_vehicles: int = ObservationConfig.max_vehicles) -> tuple[gym.spaces.Box, gym.spaces.Discrete]:
     """(observation space, action space) of a :class:`LARLEnv`, without building a simulator."""
-    observation = ObservationConfig(**({} if max_vehicles is None else {"max_vehicles": max_vehicles}))
-    size = observation_size(observation.max_vehicles)
+    size = observation_size(max_vehicles)
     return gym.spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64), gym.spaces.Discrete(3)
 
 

@@ -98,8 +98,7 @@ def interleaved_times(variants: dict[str, tuple[Callable, int]], observations: n
 def fresh(policy: LLMActorCriticPolicy):
     """Decide every observation from scratch: no memo, no reuse of earlier suffixes."""
     def decide(chunk):
-        policy.clear_cache()
-        policy.features_extractor.backbone.suffix_cache.clear()
+        policy.clear_cache(suffixes=True)
         return policy.action_probabilities(chunk)
     return decide
 
@@ -168,16 +167,14 @@ def ppo_epoch_seconds(policy: LLMActorCriticPolicy, observations: np.ndarray, me
     """One PPO-style epoch (forward + backward of evaluate_actions, batch 32) over the samples."""
     obs = torch.as_tensor(observations)
     actions = torch.ones(len(obs), dtype=torch.long)
-    policy.clear_cache()
-    policy.features_extractor.backbone.suffix_cache.clear()
+    policy.clear_cache(suffixes=True)
     with torch.no_grad():
         policy(obs)  # the rollout pass fills the memo
     policy.set_training_mode(True)
     start = time.perf_counter()
     for i in range(0, len(obs), 32):
         if not memoised:
-            policy.clear_cache()
-            policy.features_extractor.backbone.suffix_cache.clear()
+            policy.clear_cache(suffixes=True)
         values, log_prob, _ = policy.evaluate_actions(obs[i:i + 32], actions[i:i + 32])
         loss = -(log_prob.mean()) + 0.5 * values.pow(2).mean()
         policy.optimizer.zero_grad()
@@ -289,7 +286,7 @@ def main() -> None:
         compile_s[batch] = time.perf_counter() - begin
     for policy in (fast, *policies.values()):
         fresh(policy)(observations[-2:])
-        policy.features_extractor.backbone.suffix_cache.clear()
+        policy.clear_cache(suffixes=True)
 
     variants = {
         PLAIN: (plain_decide(fast, hf_model), 12),
@@ -302,8 +299,8 @@ def main() -> None:
     latency = {name: summary_ms(t) for name, t in interleaved_times(variants, observations).items()}
     reused = reused_share(fast, observations)
     parts = decision_parts(fast, observations)
-    fast.features_extractor.backbone.suffix_cache.clear()
-    policies["compiled"].features_extractor.backbone.suffix_cache.clear()
+    for policy in (fast, policies["compiled"]):
+        policy.clear_cache(suffixes=True)
     batch8 = interleaved_times({"fresh": (fresh(policies["fast fresh"]), 8), "driving": (driving(fast), 8),
                                 "compiled": (driving(policies["compiled"]), 8)}, tracks, 8)
     throughput = {name: 8 / float(np.median(times[1:])) for name, times in batch8.items()}

@@ -43,8 +43,11 @@ class LLMFeaturesExtractor(BaseFeaturesExtractor):
         self.max_cached = max_cached
         self._cache: dict[bytes, torch.Tensor] = {}
 
-    def clear_cache(self) -> None:
+    def clear_cache(self, suffixes: bool = False) -> None:
+        """Forget the memoised frozen activations (and, with ``suffixes``, the suffixes kept for reuse)."""
         self._cache.clear()
+        if suffixes:
+            self.backbone.suffix_cache.clear()
 
     def suffix_tokens(self, observations: np.ndarray) -> list[tuple[int, ...]]:
         """The suffix token ids of each observation's prompt."""
@@ -135,8 +138,8 @@ class LLMActorCriticPolicy(ActorCriticPolicy):
                                  f"the policy expects {tuple(expected[name].shape)}")
         self.load_state_dict(state, strict=False)
 
-    def clear_cache(self) -> None:
-        self.features_extractor.clear_cache()
+    def clear_cache(self, suffixes: bool = False) -> None:
+        self.features_extractor.clear_cache(suffixes)
 
     def compile_backbone(self) -> None:
         """Compile the frozen layers (:meth:`larl.policy.backbone.Backbone.compile_frozen`)."""

@@ -131,10 +131,6 @@ class Backbone(nn.Module):
             values.append(v)
         return x, torch.stack(keys), torch.stack(values)
 
-    @property
-    def compiled(self) -> bool:
-        return self._compiled_pass is not None
-
     def compile_frozen(self, mode: str = "max-autotune") -> None:
         """Compile the frozen layers' pass of :meth:`frozen_sequences` with TorchInductor (opt-in:
         ``--compile``): the frozen bf16 weights become constants of the graph (``freezing``:
@@ -199,9 +195,8 @@ class Backbone(nn.Module):
             mask[row, ..., p + r:p + r_max] = float("-inf")
         reused = None
         if r_max > 0:
-            kv = self.frozen[0].n_kv, self.frozen[0].head_dim
-            reused = tuple(torch.zeros(len(self.frozen), b, *kv[:1], r_max, kv[1], dtype=self.frozen_dtype)
-                           for _ in range(2))
+            layers, _, heads, _, head_dim = self.prefix_keys.shape
+            reused = tuple(self.prefix_keys.new_zeros(layers, b, heads, r_max, head_dim) for _ in range(2))
             for row, ((entry, _), r) in enumerate(zip(matches, reuse, strict=True)):
                 if r > 0:
                     reused[0][:, row, :, :r] = entry.keys[:, :, :r]
