@@ -88,7 +88,7 @@ def build_model(args: TrainArgs, env, out: Path) -> PPO:
                 verbose=0)
     model.set_logger(configure(str(out), ["csv", "tensorboard"]))
     if args.compile:
-        model.policy.compile_backbone()
+        print(model.policy.compile_backbone())
     return model
 
 

@@ -1,14 +1,17 @@
-"""The compiled frozen pass (``--compile``) against the eager one, on a small random Llama.
+"""The compiled frozen pass (``--compile``) against the eager one, on a small random Llama, with
+int4 weights (on a 4-bit grid, as the bundled SmolLM2's) and without (bf16).
 
 The graph and its dynamic shapes are the same for any size of model, so a 3-layer model checks
 them in seconds of compilation instead of minutes; the benchmark times the real one."""
 
 from __future__ import annotations
 
+import pytest
 import torch
 
 from larl.policy.backbone import Backbone
 from larl.policy.weights import DecoderShape
+from tests.test_int4 import on_grid
 
 SHAPE = DecoderShape(hidden_size=64, n_layers=3, n_heads=4, n_kv_heads=2, head_dim=16, rms_norm_eps=1e-5,
                      rope_theta=10000.0)
@@ -32,13 +35,17 @@ def small_llama_weights(vocab: int = 64) -> dict[str, torch.Tensor]:
     return weights
 
 
-def test_compiled_frozen_pass_matches_eager_for_batches_and_reuse():
+@pytest.mark.parametrize("weights_on_grid", [True, False], ids=["int4", "bf16"])
+def test_compiled_frozen_pass_matches_eager_for_batches_and_reuse(weights_on_grid):
     weights = small_llama_weights()
+    if weights_on_grid:  # as the bundled SmolLM2's (Q4_1): the compiled pass holds them as int4
+        weights = {name: on_grid(w) if w.ndim == 2 and "layers" in name else w for name, w in weights.items()}
     eager, compiled = (Backbone(SHAPE, weights, trainable_layers=1, frozen_dtype="bfloat16") for _ in range(2))
     prefix = torch.arange(3, 23)
     for backbone in (eager, compiled):
         backbone.set_prefix(prefix)
-    compiled.compile_frozen()
+    int4_errors = compiled.compile_frozen(weights)
+    assert len(int4_errors) == (4 * compiled.n_frozen if weights_on_grid else 0)
     torch._dynamo.utils.counters.clear()
     base = (5, 6, 7, 8, 9, 10, 11, 12)
     decisions = [  # batches of suffixes: fresh, sharing a prefix with a cached one, exact repeats, varied lengths

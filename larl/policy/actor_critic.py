@@ -23,6 +23,8 @@ from torch import nn
 
 from larl.model_files import load_tokenizer
 from larl.policy.backbone import Backbone
+from larl.policy.llama import MATRICES
+from larl.policy.weights import load_weights, model_dir
 from larl.prompt import PromptTemplate
 from larl.state import decode
 
@@ -37,6 +39,7 @@ class LLMFeaturesExtractor(BaseFeaturesExtractor):
         backbone = Backbone.from_pretrained(model, trainable_layers=trainable_layers, frozen_dtype=dtype)
         super().__init__(observation_space, features_dim=backbone.hidden_size)
         self.backbone = backbone
+        self.model = model
         self.tokenizer = load_tokenizer(model)
         self.template = PromptTemplate.from_tokenizer(self.tokenizer)
         self.backbone.set_prefix(torch.tensor(self.tokenizer.encode(self.template.prefix)))
@@ -141,9 +144,14 @@ class LLMActorCriticPolicy(ActorCriticPolicy):
     def clear_cache(self, suffixes: bool = False) -> None:
         self.features_extractor.clear_cache(suffixes)
 
-    def compile_backbone(self) -> None:
-        """Compile the frozen layers (:meth:`larl.policy.backbone.Backbone.compile_frozen`)."""
-        self.features_extractor.backbone.compile_frozen()
+    def compile_backbone(self) -> str:
+        """Compile the frozen layers (:meth:`larl.policy.backbone.Backbone.compile_frozen`), with
+        int4 weights where the model's lie on a 4-bit grid; returns a line saying how many."""
+        extractor = self.features_extractor
+        errors = extractor.backbone.compile_frozen(load_weights(model_dir(extractor.model))[1])
+        total = len(extractor.backbone.frozen) * len(MATRICES)
+        held = f" (largest weight error {max(errors):.2g})" if errors else ""
+        return f"frozen layers compiled: {len(errors)} of {total} weight matrices int4{held}, the others bf16"
 
     def action_probabilities(self, observations: np.ndarray) -> np.ndarray:
         """π(a|s) for a batch of observations (B, obs_dim), as numpy (B, 3)."""

@@ -131,13 +131,18 @@ class Backbone(nn.Module):
             values.append(v)
         return x, torch.stack(keys), torch.stack(values)
 
-    def compile_frozen(self, mode: str = "max-autotune") -> None:
+    def compile_frozen(self, weights: dict[str, torch.Tensor] | None = None, mode: str = "max-autotune") -> list[float]:
         """Compile the frozen layers' pass of :meth:`frozen_sequences` with TorchInductor (opt-in:
-        ``--compile``): the frozen bf16 weights become constants of the graph (``freezing``:
-        oneDNN-packed, AMX GEMMs) and the elementwise ops (norms, rotary, SwiGLU, residuals) are
-        fused. One graph for batch 1 and one for larger batches, dynamic in the token counts;
-        each costs minutes of compilation in a new process (less once TorchInductor's on-disk
-        cache holds it), so it pays off in long runs only."""
+        ``--compile``): the frozen weights become constants of the graph (``freezing``) and the
+        elementwise ops (norms, rotary, SwiGLU, residuals) are fused. Given ``weights`` (the fp32
+        tensors the backbone was built from), each frozen matrix among them that lies on a 4-bit
+        grid — all of the bundled SmolLM2's (its GGUF is Q4_1) — is held as int4
+        (:mod:`larl.policy.int4`: AMX int4 GEMMs, a quarter of the bytes to stream); the others
+        stay bf16 (oneDNN-packed AMX GEMMs). One graph for batch 1 and one for larger batches,
+        dynamic in the token counts; each costs minutes of compilation in a new process (less
+        once TorchInductor's on-disk cache holds it), so it pays off in long runs only.
+
+        Returns the largest weight error (|de-quantized − fp32|) of each matrix held as int4."""
         import torch._inductor.config as inductor_config
         import torch.fx.experimental._config as shape_config
 
@@ -145,8 +150,11 @@ class Backbone(nn.Module):
             raise ValueError("compile_frozen is for the bf16 frozen layers")
         inductor_config.freezing = True
         shape_config.use_duck_shape = False  # equal sizes (say R = H_kv) must not become one symbol
+        errors = []
         for block in self.frozen:
             block.unpack()  # TorchInductor packs the weights itself
+            if weights is not None:
+                errors += block.hold_int4(weights)
         compiled = torch.compile(self._frozen_pass, mode=mode)
 
         def frozen_pass(ids, cos, sin, mask, reused):
@@ -160,6 +168,7 @@ class Backbone(nn.Module):
             return compiled(ids, cos, sin, mask, reused)
 
         self._compiled_pass = frozen_pass
+        return errors
 
     @torch.no_grad()
     def frozen_forward(self, ids: torch.Tensor) -> torch.Tensor:

@@ -12,7 +12,17 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from larl.policy.int4 import int4_linear, pack_int4
 from larl.policy.weights import DecoderShape
+
+# the fused weight matrices of a layer: name → the Hugging Face projections stacked in it (rows)
+MATRICES = {"qkv": ("self_attn.q_proj", "self_attn.k_proj", "self_attn.v_proj"), "o": ("self_attn.o_proj",),
+            "gate_up": ("mlp.gate_proj", "mlp.up_proj"), "down": ("mlp.down_proj",)}
+
+
+def fused(weights: dict[str, torch.Tensor], prefix: str, sources: tuple[str, ...]) -> torch.Tensor:
+    """The tensors ``<prefix><source>.weight`` stacked along their first dimension."""
+    return torch.cat([weights[f"{prefix}{source}.weight"] for source in sources])
 
 
 def rms_norm(x: torch.Tensor, weight: torch.Tensor, eps: float) -> torch.Tensor:
@@ -45,17 +55,13 @@ class LlamaBlock(nn.Module):
         self.n_heads, self.n_kv = shape.n_heads, shape.n_kv_heads
         self.head_dim = shape.head_dim
         self.eps = shape.rms_norm_eps
-
-        def param(*names: str) -> nn.Parameter:
-            return nn.Parameter(torch.cat([weights[prefix + name] for name in names]).to(dtype).clone())
-
-        self.input_norm = param("input_layernorm.weight")
-        self.qkv = param("self_attn.q_proj.weight", "self_attn.k_proj.weight", "self_attn.v_proj.weight")
-        self.o = param("self_attn.o_proj.weight")
-        self.post_norm = param("post_attention_layernorm.weight")
-        self.gate_up = param("mlp.gate_proj.weight", "mlp.up_proj.weight")
-        self.down = param("mlp.down_proj.weight")
+        self.prefix = prefix
+        norms = {"input_norm": ("input_layernorm",), "post_norm": ("post_attention_layernorm",)}
+        for name in ("input_norm", "qkv", "o", "post_norm", "gate_up", "down"):  # the checkpoints' order
+            sources = norms.get(name) or MATRICES[name]
+            setattr(self, name, nn.Parameter(fused(weights, prefix, sources).to(dtype).clone()))
         self._packed: dict[str, torch.Tensor] = {}
+        self._int4: set[str] = set()  # matrices held as int4 buffers ``<name>_int4``, ``<name>_int4_scales``
 
     def pack(self, batch_hint: int = 64) -> bool:
         """Pre-pack the (frozen, inference-only) weights into oneDNN's layout, which runs bf16
@@ -63,14 +69,30 @@ class LlamaBlock(nn.Module):
         if not (torch.backends.mkldnn.is_available() and self.qkv.device.type == "cpu"):
             return False
         self._packed = {name: torch.ops.mkldnn._reorder_linear_weight(getattr(self, name).detach(), batch_hint)
-                        for name in ("qkv", "o", "gate_up", "down")}
+                        for name in MATRICES}
         return True
 
     def unpack(self) -> None:
         """Drop the pre-packed weights (back to plain matmuls)."""
         self._packed = {}
 
+    def hold_int4(self, weights: dict[str, torch.Tensor]) -> list[float]:
+        """Hold each weight matrix whose fp32 original (``weights`` by Hugging Face name, as at
+        construction) lies on a 4-bit grid as packed int4 buffers (:mod:`larl.policy.int4`), used
+        by the matmuls instead of its bf16 copy; returns the ``max_error`` of each one held."""
+        errors = []
+        for name, sources in MATRICES.items():
+            packed = pack_int4(fused(weights, self.prefix, sources), getattr(self, name).dtype)
+            if packed is not None:
+                self.register_buffer(f"{name}_int4", packed[0], persistent=False)
+                self.register_buffer(f"{name}_int4_scales", packed[1], persistent=False)
+                self._int4.add(name)
+                errors.append(packed[2])
+        return errors
+
     def _linear(self, x: torch.Tensor, name: str) -> torch.Tensor:
+        if name in self._int4:
+            return int4_linear(x, getattr(self, f"{name}_int4"), getattr(self, f"{name}_int4_scales"))
         packed = self._packed.get(name)
         if packed is not None:
             return torch.ops.mkldnn._linear_pointwise(x, packed, None, "none", [], "")
