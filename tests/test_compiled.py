@@ -58,4 +58,4 @@ def test_compiled_frozen_pass_matches_eager_for_batches_and_reuse(weights_on_gri
             error = (got.float() - want.float()).norm() / want.float().norm()
             assert error < 0.02, f"compiled differs from eager by {error:.3f} (relative)"
     assert compiled.reused_tokens > 0
-    assert torch._dynamo.utils.counters["stats"]["unique_graphs"] <= 2  # batch 1 and batch ≥ 2, any lengths
+    assert torch._dynamo.utils.counters["stats"]["unique_graphs"] == 1  # any batch, any lengths

@@ -138,9 +138,9 @@ class Backbone(nn.Module):
         tensors the backbone was built from), each frozen matrix among them that lies on a 4-bit
         grid — all of the bundled SmolLM2's (its GGUF is Q4_1) — is held as int4
         (:mod:`larl.policy.int4`: AMX int4 GEMMs, a quarter of the bytes to stream); the others
-        stay bf16 (oneDNN-packed AMX GEMMs). One graph for batch 1 and one for larger batches,
-        dynamic in the token counts; each costs minutes of compilation in a new process (less
-        once TorchInductor's on-disk cache holds it), so it pays off in long runs only.
+        stay bf16 (oneDNN-packed AMX GEMMs). One graph, dynamic in the token counts (a batch is
+        one packed sequence); it costs minutes of compilation in a new process (less once
+        TorchInductor's on-disk cache holds it), so it pays off in long runs only.
 
         Returns the largest weight error (|de-quantized − fp32|) of each matrix held as int4."""
         import torch._inductor.config as inductor_config
@@ -158,12 +158,11 @@ class Backbone(nn.Module):
         compiled = torch.compile(self._frozen_pass, mode=mode)
 
         def frozen_pass(ids, cos, sin, mask, reused):
-            """The compiled pass, told which sizes vary: tokens T, reused slots R, keys S = P + R + T,
-            and the batch B where it is above 1 (batch 1 has its own graph)."""
-            sizes = [(ids, 0, (1,)), (cos, 0, (2,)), (sin, 0, (2,)), (mask, 0, (2, 3)),
-                     (reused[0], 1, (3,)), (reused[1], 1, (3,))]
-            for tensor, batch_dim, dims in sizes:
-                for dim in dims + ((batch_dim,) if ids.shape[0] > 1 else ()):
+            """The compiled pass on a packed sequence, told which sizes vary: new tokens T, reused
+            slots R, keys S = P + R + T."""
+            for tensor, dims in ((ids, (1,)), (cos, (2,)), (sin, (2,)), (mask, (2, 3)), (reused[0], (3,)),
+                                 (reused[1], (3,))):
+                for dim in dims:
                     torch._dynamo.mark_dynamic(tensor, dim)
             return compiled(ids, cos, sin, mask, reused)
 
@@ -183,40 +182,42 @@ class Backbone(nn.Module):
         layers' results for the longest token prefix each shares with a recent suffix
         (:mod:`larl.policy.suffix_cache`); at least each suffix's last token is computed anew.
 
-        Sample i reuses r_i tokens and computes its other n_i: the pass runs on the new tokens
-        (B, max n_i) at their own positions, after the prefix and the reused keys/values padded
-        to max r_i, with a per-sample mask that hides the padding."""
+        Sample i reuses r_i tokens and computes its other n_i. The batch runs as one packed
+        sequence of the Σ n_i new tokens (no padding to the longest sample: a batch costs its
+        real tokens), each at its own position, attending to the prefix, its own sample's r_i
+        reused keys/values (packed after the prefix) and its own sample's new tokens causally."""
         matches = [self.suffix_cache.longest_match(tokens) for tokens in suffixes]
         reuse = [min(n, len(tokens) - 1) for tokens, (_, n) in zip(suffixes, matches, strict=True)]
+        new = [len(tokens) - r for tokens, r in zip(suffixes, reuse, strict=True)]
         # a compiled pass gets at least 2 reused slots and 2 new tokens (masked padding): sizes 0
         # and 1 would each specialise another graph
         pad = 0 if self._compiled_pass is None else 2
-        b, p = len(suffixes), self.prefix_len
-        r_max = max(max(reuse), pad)
-        t = max(max(len(tokens) - r for tokens, r in zip(suffixes, reuse, strict=True)), pad)
-        ids = torch.zeros(b, t, dtype=torch.long)  # right-padded: padding never reaches a real token
-        positions = torch.zeros(b, t, dtype=torch.long)
-        mask = torch.zeros(b, 1, t, p + r_max + t)
-        mask[..., p + r_max:] = torch.triu(torch.full((t, t), float("-inf")), diagonal=1)
-        for row, (tokens, r) in enumerate(zip(suffixes, reuse, strict=True)):
-            ids[row, :len(tokens) - r] = torch.tensor(tokens[r:])
-            positions[row] = p + r + torch.arange(t)
-            mask[row, ..., p + r:p + r_max] = float("-inf")
-        reused = None
-        if r_max > 0:
-            layers, _, heads, _, head_dim = self.prefix_keys.shape
-            reused = tuple(self.prefix_keys.new_zeros(layers, b, heads, r_max, head_dim) for _ in range(2))
-            for row, ((entry, _), r) in enumerate(zip(matches, reuse, strict=True)):
-                if r > 0:
-                    reused[0][:, row, :, :r] = entry.keys[:, :, :r]
-                    reused[1][:, row, :, :r] = entry.values[:, :, :r]
+        p, r_all, t = self.prefix_len, max(sum(reuse), pad), max(sum(new), pad)
+        ids = torch.zeros(1, t, dtype=torch.long)
+        positions = torch.zeros(1, t, dtype=torch.long)
+        mask = torch.full((1, 1, t, p + r_all + t), float("-inf"))
+        mask[..., :p] = 0  # every token (padding too: no empty softmax row) sees the prefix
+        layers, _, heads, _, head_dim = self.prefix_keys.shape
+        reused = tuple(self.prefix_keys.new_zeros(layers, 1, heads, r_all, head_dim) for _ in range(2))
+        r_at, n_at = 0, 0  # where this sample's reused and new tokens start in the packed layout
+        for tokens, (entry, _), r, n in zip(suffixes, matches, reuse, new, strict=True):
+            rows = slice(n_at, n_at + n)
+            ids[0, rows] = torch.tensor(tokens[r:])
+            positions[0, rows] = p + r + torch.arange(n)
+            mask[0, 0, rows, p + r_at:p + r_at + r] = 0
+            mask[0, 0, rows, p + r_all + n_at:p + r_all + n_at + n] = torch.triu(
+                torch.full((n, n), float("-inf")), diagonal=1)
+            if r > 0:
+                reused[0][:, 0, :, r_at:r_at + r] = entry.keys[:, :, :r]
+                reused[1][:, 0, :, r_at:r_at + r] = entry.values[:, :, :r]
+            r_at, n_at = r_at + r, n_at + n
         frozen_pass = self._compiled_pass or self._frozen_pass
-        hidden, keys, values = frozen_pass(ids, self.cos[positions][:, None], self.sin[positions][:, None],
-                                           mask, reused)
-        sequences = []
-        for j, (tokens, (entry, _), r) in enumerate(zip(suffixes, matches, reuse, strict=True)):
-            n = len(tokens) - r
-            h, k, v = hidden[j, :n], keys[:, j, :, :n], values[:, j, :, :n]
+        hidden, keys, values = frozen_pass(ids, self.cos[positions][:, None], self.sin[positions][:, None], mask,
+                                           reused if r_all > 0 else None)
+        sequences, n_at = [], 0
+        for tokens, (entry, _), r, n in zip(suffixes, matches, reuse, new, strict=True):
+            rows = slice(n_at, n_at + n)
+            h, k, v = hidden[0, rows], keys[:, 0, :, rows], values[:, 0, :, rows]
             if r > 0:
                 h, k, v = (torch.cat([entry.hidden[:r], h]), torch.cat([entry.keys[:, :, :r], k], dim=2),
                            torch.cat([entry.values[:, :, :r], v], dim=2))
@@ -224,6 +225,7 @@ class Backbone(nn.Module):
                 h, k, v = h.clone(), k.clone(), v.clone()  # not views that pin the whole batch
             self.suffix_cache.add(tokens, CachedSuffix(k, v, h))
             sequences.append(h)
+            n_at += n
         self.reused_tokens = sum(reuse)
         return sequences
 
