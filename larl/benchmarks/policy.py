@@ -284,7 +284,7 @@ def main() -> None:
     policies["compiled bf16"].features_extractor.backbone.compile_frozen()  # no weights given: bf16
     tracks = record_tracks(env, 8, 8)
     compile_s = {}
-    for batch in (1, 8):  # warm-up; for the compiled policy, its two graphs' compilation
+    for batch in (1, 8):  # warm-up; for the compiled policy, its graph's compilation
         begin = time.perf_counter()
         fresh(policies["compiled"])(tracks[:batch])
         compile_s[batch] = time.perf_counter() - begin
@@ -343,9 +343,9 @@ def main() -> None:
         "",
         f"Default path: **{default:.1f} ms** per decision, **{baseline / default:.1f}x** faster than the plain "
         f"fp32 forward (target ≤ 30 ms and ≥ 10x: {verdict(default)}). With `--compile`: **{compiled:.1f} ms**, "
-        f"**{baseline / compiled:.1f}x** ({verdict(compiled)}), after compiling for {compile_s[1]:.0f} s (batch 1) "
-        f"and {compile_s[8]:.0f} s (batch ≥ 2) in this process; its int4 weights ({int4_line}) make it "
-        f"{compiled_bf16 / compiled:.2f}x faster than the compiled pass with bf16 weights.",
+        f"**{baseline / compiled:.1f}x** ({verdict(compiled)}), after compiling for {compile_s[1]:.0f} s in this "
+        f"process (one graph for any batch: the first batch-8 call took {compile_s[8]:.1f} s); its int4 weights "
+        f"({int4_line}) make it {compiled_bf16 / compiled:.2f}x faster than the compiled pass with bf16 weights.",
         f"Throughput at batch 8 (8 tracks in lock-step, 7 consecutive steps, as an evaluation worker decides "
         f"them): {throughput['driving']:.1f} decisions/s with suffix reuse, {throughput['fresh']:.1f} without, "
         f"{throughput['compiled']:.1f} with suffix reuse and `--compile`.",
