@@ -55,8 +55,12 @@ eval-highway:
 
 eval-cross: eval-sumo eval-highway  # the same tracks in both simulators; report has the cross table
 
-eval-ablation:  # LA-RL with the less-slack planner on the challenging scenarios, both simulators
+SIMPLE_REWARD_CHECKPOINT = eval/checkpoints/larl-simple-reward-lane-4-density-2.0/checkpoints/last.pt
+
+eval-ablation:  # LA-RL with the less-slack planner, and trained with the simple reward, on the challenging scenarios
 	for s in highway sumo; do $(EVAL) --sim $$s --decider larl --planner less-slack --protocol challenging || exit 1; done
+	for s in highway sumo; do $(EVAL) --sim $$s --decider larl --checkpoint $(SIMPLE_REWARD_CHECKPOINT) \
+		--protocol challenging || exit 1; done
 	$(PY) -m larl.report
 
 report:

@@ -383,7 +383,15 @@ def parse_args(argv: list[str] | None):
 def default_out(spec: RunSpec, protocol: str | None, scenarios: list[str] | None) -> Path:
     scope = protocol or ("+".join(scenarios) if scenarios else "all")
     variant = ("" if spec.planner == "slack" else f"__{spec.planner}") + ("__compiled" if spec.compile else "")
+    if spec.checkpoint is not None and Path(spec.checkpoint).resolve() != DEFAULT_CHECKPOINT.resolve():
+        variant += f"__{checkpoint_label(Path(spec.checkpoint))}"
     return RUNS / f"{spec.sim}__{spec.decider}__{scope}{variant}"
+
+
+def checkpoint_label(path: Path) -> str:
+    """A run directory's name for a checkpoint other than the default: its training run's
+    directory (``<run>/checkpoints/<file>``), else the file's stem."""
+    return path.parent.parent.name if path.parent.name == "checkpoints" else path.stem
 
 
 def main(argv: list[str] | None = None):

@@ -202,8 +202,11 @@ def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, s
         ablation = metric_rows(a[a["method"].str.startswith("LA-RL")], hard, SETTING_LABELS, "Setting")
         if not ablation.empty:
             lines += write_table(f"table3_ablation_{sim}", ablation, f"Table III layout, ablations ({sim})", out)
-            lines += ["", "LA-RL simple reward needs a checkpoint trained with `--reward simple`; rows appear "
-                      "once such a run is evaluated.", ""]
+            if not a["method"].str.contains("simple reward").any():
+                lines += ["", "LA-RL simple reward needs a checkpoint trained with `--reward simple`; rows appear "
+                          "once such a run is evaluated.", ""]
+            else:
+                lines += [""]
         low = a[a["scenario"] == "lane-3-density-1.0"]
         if not low.empty:
             intention = pd.DataFrame([{"Method": r.method, "Left L.C.": _round_mean(r.left_lc),

@@ -133,3 +133,12 @@ def test_compiled_runs_never_share_a_directory_with_eager_ones():
     assert default_out(compiled, "challenging", None).name == "highway__larl__challenging__compiled"
     committed = json.loads((default_out(eager, None, None) / "config.json").read_text())
     assert committed["hash"] == run_config(eager, checkpoint)["hash"]  # committed runs still resume
+
+
+def test_another_checkpoint_gets_its_own_run_directory():
+    from larl.evaluate import RunSpec, default_out
+
+    spec = RunSpec(sim="sumo", decider="larl", checkpoint=str(DEFAULT_CHECKPOINT), planner="slack", duration=None)
+    assert default_out(spec, "challenging", None).name == "sumo__larl__challenging"
+    other = RunSpec(**{**spec.__dict__, "checkpoint": "eval/checkpoints/larl-simple-reward/checkpoints/last.pt"})
+    assert default_out(other, "challenging", None).name == "sumo__larl__challenging__larl-simple-reward"
