@@ -42,15 +42,15 @@ sumo-networks:  # rebuild sumo_scenarios/*.net.xml (committed; only needed after
 # EVAL_TRACKS=N: only the first N tracks per scenario (empty: the full protocols, eval/protocols.json)
 EVAL_TRACKS ?=
 EVAL_WORKERS ?= 2
-EVAL = $(PY) -m larl.evaluate --protocol all --workers $(EVAL_WORKERS) $(if $(EVAL_TRACKS),--tracks $(EVAL_TRACKS),)
+EVAL = $(PY) -m larl.evaluate --workers $(EVAL_WORKERS) $(if $(EVAL_TRACKS),--tracks $(EVAL_TRACKS),)
 DECIDERS = larl keep rule
 
 eval-sumo:  # every decider on the SUMO versions of the paper's scenarios, then the tables
-	for d in $(DECIDERS); do $(EVAL) --sim sumo --decider $$d || exit 1; done
+	for d in $(DECIDERS); do $(EVAL) --sim sumo --decider $$d --protocol all || exit 1; done
 	$(PY) -m larl.report
 
 eval-highway:
-	for d in $(DECIDERS); do $(EVAL) --sim highway --decider $$d || exit 1; done
+	for d in $(DECIDERS); do $(EVAL) --sim highway --decider $$d --protocol all || exit 1; done
 	$(PY) -m larl.report
 
 eval-cross: eval-sumo eval-highway  # the same tracks in both simulators; report has the cross table

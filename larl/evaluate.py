@@ -82,8 +82,8 @@ def run_config(spec: RunSpec, checkpoint: dict | None = None) -> dict:
               "duration": spec.duration, "metrics_version": METRICS_VERSION,
               "checkpoint_sha256": digest, "checkpoint_training": training,
               "sumo": dataclasses.asdict(SumoConfig()) if spec.sim == "sumo" else None}
-    if spec.compile:  # compiled kernels and int4 weights round differently from eager bf16: never mixed
-        config["compiled_backbone"] = "int4 weights where on a 4-bit grid, else bf16"
+    if spec.compile:  # the compiled kernels round differently from eager bf16: never mixed in one directory
+        config["compiled_backbone"] = True
     canonical = json.dumps(config, sort_keys=True)
     return {**config, "hash": hashlib.sha256(canonical.encode()).hexdigest()[:16]}
 

@@ -6,8 +6,8 @@ All on real observations recorded from ``lane-4-density-2.0`` (lane keep), in on
   the plain Hugging Face fp32 forward of the whole prompt (baseline), the lean fp32 layers with
   the prefix cache, the same in bf16, bf16 with pre-packed weights, and that with the reuse of
   the suffix tokens consecutive decisions share (larl's default, decisions in episode order);
-  the default with its frozen layers compiled with bf16 weights and with int4 weights
-  (``--compile``, compilation time reported);
+  the default with its frozen layers compiled (``--compile``, compilation time reported), and
+  compiled with int4 weights;
   where the default's time goes, and the floor of one pass (the frozen layers on one token);
   the variants take turns on each observation and the CPU steal of the run is reported;
 - throughput at batch 8;
@@ -44,8 +44,8 @@ from larl.state import decode
 
 PLAIN = "plain fp32, whole prompt (Hugging Face)"
 DEFAULT = "lean bf16, packed weights, prefix cached, suffix reuse (default, consecutive decisions)"
-COMPILED_BF16 = "the same, frozen layers compiled, bf16 weights"
-COMPILED = "the same, frozen layers compiled, int4 weights (`--compile`)"
+COMPILED = "the same, frozen layers compiled (`--compile`)"
+COMPILED_INT4 = "the same, frozen layers compiled with int4 weights"
 
 
 def record_observations(n: int) -> tuple[LARLEnv, np.ndarray]:
@@ -275,20 +275,20 @@ def main() -> None:
     fast = policy_for(env, "bfloat16")
     policies = {"fast fresh": policy_for(env, "bfloat16"), "fp32": policy_for(env, "float32"),
                 "unpacked": policy_for(env, "bfloat16"), "compiled": policy_for(env, "bfloat16"),
-                "compiled bf16": policy_for(env, "bfloat16")}
+                "compiled int4": policy_for(env, "bfloat16")}
     for policy in policies.values():
         policy.load_trainable_state_dict(fast.trainable_state_dict())
     for block in policies["unpacked"].features_extractor.backbone.frozen:
         block.unpack()
-    int4_line = policies["compiled"].compile_backbone()
-    policies["compiled bf16"].features_extractor.backbone.compile_frozen()  # no weights given: bf16
+    policies["compiled"].compile_backbone()
+    int4_line = policies["compiled int4"].compile_backbone(int4=True)
     tracks = record_tracks(env, 8, 8)
     compile_s = {}
     for batch in (1, 8):  # warm-up; for the compiled policy, its graph's compilation
         begin = time.perf_counter()
         fresh(policies["compiled"])(tracks[:batch])
         compile_s[batch] = time.perf_counter() - begin
-    fresh(policies["compiled bf16"])(tracks[:1])  # its batch-1 graph (it runs at batch 1 only)
+    fresh(policies["compiled int4"])(tracks[:1])  # its graph
     for policy in (fast, *policies.values()):
         fresh(policy)(observations[-2:])
         policy.clear_cache(suffixes=True)
@@ -299,13 +299,13 @@ def main() -> None:
         "lean bf16, prefix cached": (fresh(policies["unpacked"]), len(observations)),
         "lean bf16, prefix cached, packed weights": (fresh(policies["fast fresh"]), len(observations)),
         DEFAULT: (driving(fast), len(observations)),
-        COMPILED_BF16: (driving(policies["compiled bf16"]), len(observations)),
         COMPILED: (driving(policies["compiled"]), len(observations)),
+        COMPILED_INT4: (driving(policies["compiled int4"]), len(observations)),
     }
     latency = {name: summary_ms(t) for name, t in interleaved_times(variants, observations).items()}
     reused = reused_share(fast, observations)
     parts = decision_parts(fast, observations)
-    for policy in (fast, policies["compiled"], policies["compiled bf16"]):
+    for policy in (fast, policies["compiled"], policies["compiled int4"]):
         policy.clear_cache(suffixes=True)
     batch8 = interleaved_times({"fresh": (fresh(policies["fast fresh"]), 8), "driving": (driving(fast), 8),
                                 "compiled": (driving(policies["compiled"]), 8)}, tracks, 8)
@@ -320,7 +320,7 @@ def main() -> None:
     steal = steal_share(steal_start)
     baseline = latency[PLAIN]["median_ms"]
     default, compiled = latency[DEFAULT]["median_ms"], latency[COMPILED]["median_ms"]
-    compiled_bf16 = latency[COMPILED_BF16]["median_ms"]
+    compiled_int4 = latency[COMPILED_INT4]["median_ms"]
 
     def verdict(ms: float) -> str:
         return "met" if ms <= 30 and baseline / ms >= 10 else "not met"
@@ -344,8 +344,9 @@ def main() -> None:
         f"Default path: **{default:.1f} ms** per decision, **{baseline / default:.1f}x** faster than the plain "
         f"fp32 forward (target ≤ 30 ms and ≥ 10x: {verdict(default)}). With `--compile`: **{compiled:.1f} ms**, "
         f"**{baseline / compiled:.1f}x** ({verdict(compiled)}), after compiling for {compile_s[1]:.0f} s in this "
-        f"process (one graph for any batch: the first batch-8 call took {compile_s[8]:.1f} s); its int4 weights "
-        f"({int4_line}) make it {compiled_bf16 / compiled:.2f}x faster than the compiled pass with bf16 weights.",
+        f"process (one graph for any batch: the first batch-8 call took {compile_s[8]:.1f} s). Holding the frozen "
+        f"weights as int4 ({int4_line}): {compiled_int4:.1f} ms, {compiled / compiled_int4:.2f}x the speed of "
+        f"the compiled pass with bf16 weights.",
         f"Throughput at batch 8 (8 tracks in lock-step, 7 consecutive steps, as an evaluation worker decides "
         f"them): {throughput['driving']:.1f} decisions/s with suffix reuse, {throughput['fresh']:.1f} without, "
         f"{throughput['compiled']:.1f} with suffix reuse and `--compile`.",

@@ -144,11 +144,16 @@ class LLMActorCriticPolicy(ActorCriticPolicy):
     def clear_cache(self, suffixes: bool = False) -> None:
         self.features_extractor.clear_cache(suffixes)
 
-    def compile_backbone(self) -> str:
-        """Compile the frozen layers (:meth:`larl.policy.backbone.Backbone.compile_frozen`), with
-        int4 weights where the model's lie on a 4-bit grid; returns a line saying how many."""
+    def compile_backbone(self, int4: bool = False) -> str:
+        """Compile the frozen layers (:meth:`larl.policy.backbone.Backbone.compile_frozen`) with
+        bf16 weights (``--compile``) or, with ``int4``, int4 weights where the model's lie on a
+        4-bit grid (faster only where memory bandwidth is the limit: see ``make bench-policy``);
+        returns a line saying what was compiled."""
         extractor = self.features_extractor
-        errors = extractor.backbone.compile_frozen(load_weights(model_dir(extractor.model))[1])
+        weights = load_weights(model_dir(extractor.model))[1] if int4 else None
+        errors = extractor.backbone.compile_frozen(weights)
+        if not int4:
+            return "frozen layers compiled (bf16 weights)"
         total = len(extractor.backbone.frozen) * len(MATRICES)
         held = f" (largest weight error {max(errors):.2g})" if errors else ""
         return f"frozen layers compiled: {len(errors)} of {total} weight matrices int4{held}, the others bf16"

@@ -137,10 +137,10 @@ class Backbone(nn.Module):
         elementwise ops (norms, rotary, SwiGLU, residuals) are fused. Given ``weights`` (the fp32
         tensors the backbone was built from), each frozen matrix among them that lies on a 4-bit
         grid — all of the bundled SmolLM2's (its GGUF is Q4_1) — is held as int4
-        (:mod:`larl.policy.int4`: AMX int4 GEMMs, a quarter of the bytes to stream); the others
-        stay bf16 (oneDNN-packed AMX GEMMs). One graph, dynamic in the token counts (a batch is
-        one packed sequence); it costs minutes of compilation in a new process (less once
-        TorchInductor's on-disk cache holds it), so it pays off in long runs only.
+        (:mod:`larl.policy.int4`: AMX int4 GEMMs, a quarter of the bytes to stream); without
+        ``weights``, or off the grid, they stay bf16 (AMX bf16 GEMMs). One graph, dynamic in the
+        token counts (a batch is one packed sequence); it costs minutes of compilation in a new
+        process (less once TorchInductor's on-disk cache holds it), so it pays off in long runs only.
 
         Returns the largest weight error (|de-quantized − fp32|) of each matrix held as int4."""
         import torch._inductor.config as inductor_config

@@ -1,4 +1,4 @@
-"""4-bit weights for the compiled frozen pass: SmolLM2's GGUF weights held as they were shipped.
+"""4-bit weights for the compiled frozen pass (opt-in): SmolLM2's GGUF weights held as shipped.
 
 The bundled checkpoint is de-quantized from Q4_1: every run of 32 input weights of a row is
 ``w = d·q + m`` with a 4-bit code q ∈ 0..15, a scale d and a minimum m. :func:`grid_codes`
@@ -11,7 +11,8 @@ The packed form (:func:`pack_int4`) feeds PyTorch's CPU int4 weight-only GEMM, w
 one rounding it adds is d and z to bf16 (``max_error``), the size of rounding the
 weights themselves to bf16. Eager, these kernels are slower than oneDNN's bf16 GEMM on short
 inputs; compiled by TorchInductor (max-autotune) they become AMX micro-kernels that stream a
-quarter of the bytes: :meth:`larl.policy.backbone.Backbone.compile_frozen`.
+quarter of the bytes (:meth:`larl.policy.backbone.Backbone.compile_frozen` with ``weights``),
+which pays only where memory bandwidth is the limit (``make bench-policy`` times both).
 """
 
 from __future__ import annotations
