@@ -204,9 +204,8 @@ def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, s
             lines += write_table(f"table3_ablation_{sim}", ablation, f"Table III layout, ablations ({sim})", out)
             if not a["method"].str.contains("simple reward").any():
                 lines += ["", "LA-RL simple reward needs a checkpoint trained with `--reward simple`; rows appear "
-                          "once such a run is evaluated.", ""]
-            else:
-                lines += [""]
+                          "once such a run is evaluated."]
+            lines += [""]
         low = a[a["scenario"] == "lane-3-density-1.0"]
         if not low.empty:
             intention = pd.DataFrame([{"Method": r.method, "Left L.C.": _round_mean(r.left_lc),

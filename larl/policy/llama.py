@@ -18,6 +18,9 @@ from larl.policy.weights import DecoderShape
 # the fused weight matrices of a layer: name → the Hugging Face projections stacked in it (rows)
 MATRICES = {"qkv": ("self_attn.q_proj", "self_attn.k_proj", "self_attn.v_proj"), "o": ("self_attn.o_proj",),
             "gate_up": ("mlp.gate_proj", "mlp.up_proj"), "down": ("mlp.down_proj",)}
+# every parameter of a layer, in registration order (the order of the optimizer state in checkpoints)
+PARAMETERS = {"input_norm": ("input_layernorm",), "qkv": MATRICES["qkv"], "o": MATRICES["o"],
+              "post_norm": ("post_attention_layernorm",), "gate_up": MATRICES["gate_up"], "down": MATRICES["down"]}
 
 
 def fused(weights: dict[str, torch.Tensor], prefix: str, sources: tuple[str, ...]) -> torch.Tensor:
@@ -56,9 +59,7 @@ class LlamaBlock(nn.Module):
         self.head_dim = shape.head_dim
         self.eps = shape.rms_norm_eps
         self.prefix = prefix
-        norms = {"input_norm": ("input_layernorm",), "post_norm": ("post_attention_layernorm",)}
-        for name in ("input_norm", "qkv", "o", "post_norm", "gate_up", "down"):  # the checkpoints' order
-            sources = norms.get(name) or MATRICES[name]
+        for name, sources in PARAMETERS.items():
             setattr(self, name, nn.Parameter(fused(weights, prefix, sources).to(dtype).clone()))
         self._packed: dict[str, torch.Tensor] = {}
         self._int4: set[str] = set()  # matrices held as int4 buffers ``<name>_int4``, ``<name>_int4_scales``
