@@ -289,6 +289,11 @@ class PPOConfig:
     max_grad_norm: float = 0.5  # SB3's default
 
 
+# [choice] how ``--compile`` holds the frozen layers' weights: int8 (larl.policy.int8), the fastest
+# of int8 / bf16 / int4 on the project's 2-core CPU (``make bench-policy``)
+COMPILED_WEIGHTS = "int8"
+
+
 # --- observation encoding --------------------------------------------------------------------
 @dataclass(frozen=True)
 class ObservationConfig:

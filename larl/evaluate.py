@@ -30,7 +30,7 @@ from queue import Empty
 import numpy as np
 from tqdm import tqdm
 
-from larl.config import SIMULATORS, SumoConfig, get_planner_config, get_scenario
+from larl.config import COMPILED_WEIGHTS, SIMULATORS, SumoConfig, get_planner_config, get_scenario
 from larl.deciders import DECIDERS, make_decider
 from larl.metrics import step_record, summarise_tracks, track_metrics
 from larl.protocols import all_seeds, default_tracks, get_protocol, protocol_names
@@ -82,8 +82,8 @@ def run_config(spec: RunSpec, checkpoint: dict | None = None) -> dict:
               "duration": spec.duration, "metrics_version": METRICS_VERSION,
               "checkpoint_sha256": digest, "checkpoint_training": training,
               "sumo": dataclasses.asdict(SumoConfig()) if spec.sim == "sumo" else None}
-    if spec.compile:  # the compiled kernels round differently from eager bf16: never mixed in one directory
-        config["compiled_backbone"] = True
+    if spec.compile:  # the compiled kernels (and their weights) round differently from eager bf16: never mixed
+        config["compiled_backbone"] = f"{COMPILED_WEIGHTS} weights"
     canonical = json.dumps(config, sort_keys=True)
     return {**config, "hash": hashlib.sha256(canonical.encode()).hexdigest()[:16]}
 
@@ -358,7 +358,7 @@ def parse_args(argv: list[str] | None):
     parser.add_argument("--out", type=Path, default=None, help="run directory (default eval/results/runs/<...>)")
     parser.add_argument("--compile", action="store_true",
                         help="LA-RL: compile the frozen layers (TorchInductor; minutes of compilation per worker, "
-                             "then ~1.7x faster decisions on CPU)")
+                             "then ~2x faster decisions on CPU)")
     parser.add_argument("--video", type=int, default=None, metavar="TRACK",
                         help="write a video and snapshot strip of track TRACK of the (single) scenario")
     args = parser.parse_args(argv)

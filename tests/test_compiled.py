@@ -1,5 +1,5 @@
 """The compiled frozen pass (``--compile``) against the eager one, on a small random Llama, with
-int4 weights (on a 4-bit grid, as the bundled SmolLM2's) and without (bf16).
+int8 weights (``--compile``'s), int4 weights (on a 4-bit grid, as the bundled SmolLM2's) and bf16.
 
 The graph and its dynamic shapes are the same for any size of model, so a 3-layer model checks
 them in seconds of compilation instead of minutes; the benchmark times the real one."""
@@ -35,17 +35,17 @@ def small_llama_weights(vocab: int = 64) -> dict[str, torch.Tensor]:
     return weights
 
 
-@pytest.mark.parametrize("weights_on_grid", [True, False], ids=["int4", "bf16"])
-def test_compiled_frozen_pass_matches_eager_for_batches_and_reuse(weights_on_grid):
+@pytest.mark.parametrize("bits", [8, 4, None], ids=["int8", "int4", "bf16"])
+def test_compiled_frozen_pass_matches_eager_for_batches_and_reuse(bits):
     weights = small_llama_weights()
-    if weights_on_grid:  # as the bundled SmolLM2's (Q4_1): the compiled pass holds them as int4
+    if bits == 4:  # as the bundled SmolLM2's (Q4_1): the compiled pass holds them as int4
         weights = {name: on_grid(w) if w.ndim == 2 and "layers" in name else w for name, w in weights.items()}
     eager, compiled = (Backbone(SHAPE, weights, trainable_layers=1, frozen_dtype="bfloat16") for _ in range(2))
     prefix = torch.arange(3, 23)
     for backbone in (eager, compiled):
         backbone.set_prefix(prefix)
-    int4_errors = compiled.compile_frozen(weights)
-    assert len(int4_errors) == (4 * compiled.n_frozen if weights_on_grid else 0)
+    errors = compiled.compile_frozen(bits, weights)
+    assert len(errors) == (0 if bits is None else 4 * compiled.n_frozen)  # every matrix held as codes
     torch._dynamo.utils.counters.clear()
     base = (5, 6, 7, 8, 9, 10, 11, 12)
     decisions = [  # batches of suffixes: fresh, sharing a prefix with a cached one, exact repeats, varied lengths

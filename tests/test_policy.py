@@ -198,3 +198,27 @@ def test_suffix_cache_keeps_the_most_recently_used_and_finds_the_longest_shared_
     assert len(cache) == 2 and cache.longest_match((1, 2, 9))[1] == 2  # (1, 2, 9, 9) was evicted
     with pytest.raises(ValueError, match="capacity"):
         SuffixCache(capacity=-1)
+
+
+def test_trainable_layers_keep_the_prefix_keys_values_until_their_weights_change():
+    from tests.test_compiled import SHAPE, small_llama_weights
+
+    backbone = Backbone(SHAPE, small_llama_weights(), trainable_layers=2, frozen_dtype="float32")
+    backbone.set_prefix(torch.arange(3, 23))
+    hidden, last = backbone.frozen_forward(torch.tensor([[5, 6, 7, 8], [9, 10, 11, 0]])), torch.tensor([3, 2])
+    top, calls = backbone.trainable[-1], []
+    key_values = top.key_values
+    top.key_values = lambda *args: calls.append(args[0].shape[1]) or key_values(*args)
+    prefix = backbone.prefix_len
+    with torch.no_grad():
+        before = backbone.top_forward(hidden, last)
+        torch.testing.assert_close(backbone.top_forward(hidden, last), before, rtol=0, atol=0)
+        assert calls.count(prefix) == 1  # the prefix went through the trainable layers once
+        for weight in backbone.trainable.parameters():
+            weight.mul_(1.1)  # as an optimizer step does, in place
+        after = backbone.top_forward(hidden, last)
+    assert calls.count(prefix) == 2
+    recomputed = backbone.top_forward(hidden, last)  # with gradients: always from scratch
+    assert recomputed.requires_grad and calls.count(prefix) == 3
+    torch.testing.assert_close(after, recomputed.detach(), rtol=0, atol=1e-6)
+    assert not torch.allclose(after, before)

@@ -6,10 +6,13 @@ All on real observations recorded from ``lane-4-density-2.0`` (lane keep), in on
   the plain Hugging Face fp32 forward of the whole prompt (baseline), the lean fp32 layers with
   the prefix cache, the same in bf16, bf16 with pre-packed weights, and that with the reuse of
   the suffix tokens consecutive decisions share (larl's default, decisions in episode order);
-  the default with its frozen layers compiled (``--compile``, compilation time reported), and
-  compiled with int4 weights;
-  where the default's time goes, and the floor of one pass (the frozen layers on one token);
-  the variants take turns on each observation and the CPU steal of the run is reported;
+  the default with its frozen layers compiled (``--compile``: int8 weights; compilation time
+  reported), and compiled with bf16 and with int4 weights;
+  how far each path's action probabilities are from the fp32 path's (the trained checkpoint);
+  where the time of the default and of ``--compile`` goes, and the floor of one pass (the frozen
+  layers on one token); the variants take turns on blocks of consecutive observations (each
+  decides as in a driving loop, its own weights in the cache) and the CPU steal of the run is
+  reported;
 - throughput at batch 8;
 - one PPO epoch over a 256-sample rollout with memoised frozen activations vs recomputing the
   whole backbone for every minibatch;
@@ -36,16 +39,21 @@ import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
 from larl.benchmarks.common import cpu_ticks, machine, steal_share, summary_ms, write_report
+from larl.checkpoint import load_checkpoint
 from larl.config import ACTION_KEEP
 from larl.env import LARLEnv
+from larl.evaluate import DEFAULT_CHECKPOINT
 from larl.policy.actor_critic import LLMActorCriticPolicy
 from larl.policy.backbone import load_model, reference_features
 from larl.state import decode
 
 PLAIN = "plain fp32, whole prompt (Hugging Face)"
+LEAN_FP32 = "lean fp32, prefix cached"
 DEFAULT = "lean bf16, packed weights, prefix cached, suffix reuse (default, consecutive decisions)"
-COMPILED = "the same, frozen layers compiled (`--compile`)"
-COMPILED_INT4 = "the same, frozen layers compiled with int4 weights"
+COMPILED = "the same, frozen layers compiled, int8 weights (`--compile`)"
+COMPILED_WEIGHTS = {"bf16": "the same, frozen layers compiled, bf16 weights",
+                    "int4": "the same, frozen layers compiled, int4 weights"}
+BLOCK = 8  # consecutive observations a variant decides in one turn
 
 
 def record_observations(n: int) -> tuple[LARLEnv, np.ndarray]:
@@ -81,20 +89,36 @@ def policy_for(env: LARLEnv, dtype: str) -> LLMActorCriticPolicy:
     return LLMActorCriticPolicy(env.observation_space, env.action_space, lambda _: 5e-4, dtype=dtype)
 
 
-def interleaved_times(variants: dict[str, tuple[Callable, int]], observations: np.ndarray,
-                      batch: int = 1) -> dict[str, list[float]]:
-    """Wall times of each variant's ``decide(chunk)`` over consecutive chunks of ``observations``,
-    the variants taking turns on each chunk (so drifting machine load hits all of them alike);
-    a variant runs on its first ``limit`` chunks only."""
+def interleaved_times(variants: dict[str, tuple[Callable, int]], observations: np.ndarray, batch: int = 1,
+                      block: int = BLOCK) -> tuple[dict[str, list[float]], dict[str, list[np.ndarray]]]:
+    """Wall times and outputs of each variant's ``decide(chunk)`` over consecutive chunks of
+    ``observations``, the variants taking turns on blocks of ``block`` chunks (so drifting machine
+    load hits all of them alike, while each decides consecutive observations as a driving loop
+    does, with its own weights in the CPU's caches); a variant runs on its first ``limit`` chunks."""
     times: dict[str, list[float]] = {name: [] for name in variants}
-    for index, start in enumerate(range(0, len(observations) - batch + 1, batch)):
-        chunk = observations[start:start + batch]
+    outputs: dict[str, list[np.ndarray]] = {name: [] for name in variants}
+    starts = range(0, len(observations) - batch + 1, batch)
+    for first in range(0, len(starts), block):
         for name, (decide, limit) in variants.items():
-            if index < limit:
+            for index in range(first, min(first + block, limit, len(starts))):
+                chunk = observations[starts[index]:starts[index] + batch]
                 begin = time.perf_counter()
-                decide(chunk)
+                outputs[name].append(decide(chunk))
                 times[name].append(time.perf_counter() - begin)
-    return times
+    return times, outputs
+
+
+def agreement(outputs: dict[str, list[np.ndarray]], reference: str) -> dict[str, dict[str, float]]:
+    """Per variant, how far its action probabilities are from ``reference``'s on the same
+    observations: largest and median |Δp| and the share of equal most likely actions."""
+    want = np.concatenate(outputs[reference])
+    result = {}
+    for name, chunks in outputs.items():
+        got = np.concatenate(chunks)
+        diff = np.abs(got - want[:len(got)])
+        result[name] = {"max_abs": float(diff.max()), "median_abs": float(np.median(diff)),
+                        "same_argmax": float((got.argmax(1) == want[:len(got)].argmax(1)).mean())}
+    return result
 
 
 def fresh(policy: LLMActorCriticPolicy):
@@ -146,7 +170,7 @@ def decision_parts(policy: LLMActorCriticPolicy, observations: np.ndarray) -> di
             t3 = time.perf_counter()
             torch.softmax(policy.action_net(policy.mlp_extractor(features)[0]), -1)
             t4 = time.perf_counter()
-            backbone.frozen_forward(torch.tensor([tokens[0][:1]]))
+            backbone.frozen_sequences([tokens[0][:1]])
             t5 = time.perf_counter()
             for name, seconds in zip(parts, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4), strict=True):
                 parts[name].append(seconds)
@@ -273,42 +297,47 @@ def main() -> None:
     steal_start = cpu_ticks()
     hf_model = load_model()
     fast = policy_for(env, "bfloat16")
+    fast.load_trainable_state_dict(load_checkpoint(DEFAULT_CHECKPOINT)["trainable"])  # the trained policy
     policies = {"fast fresh": policy_for(env, "bfloat16"), "fp32": policy_for(env, "float32"),
                 "unpacked": policy_for(env, "bfloat16"), "compiled": policy_for(env, "bfloat16"),
-                "compiled int4": policy_for(env, "bfloat16")}
+                **{weights: policy_for(env, "bfloat16") for weights in COMPILED_WEIGHTS}}
     for policy in policies.values():
         policy.load_trainable_state_dict(fast.trainable_state_dict())
     for block in policies["unpacked"].features_extractor.backbone.frozen:
         block.unpack()
-    policies["compiled"].compile_backbone()
-    int4_line = policies["compiled int4"].compile_backbone(int4=True)
+    compiled_line = policies["compiled"].compile_backbone()
+    weights_lines = {weights: policies[weights].compile_backbone(weights) for weights in COMPILED_WEIGHTS}
     tracks = record_tracks(env, 8, 8)
     compile_s = {}
     for batch in (1, 8):  # warm-up; for the compiled policy, its graph's compilation
         begin = time.perf_counter()
         fresh(policies["compiled"])(tracks[:batch])
         compile_s[batch] = time.perf_counter() - begin
-    fresh(policies["compiled int4"])(tracks[:1])  # its graph
+    for weights in COMPILED_WEIGHTS:
+        fresh(policies[weights])(tracks[:1])  # its graph
     for policy in (fast, *policies.values()):
         fresh(policy)(observations[-2:])
         policy.clear_cache(suffixes=True)
 
     variants = {
         PLAIN: (plain_decide(fast, hf_model), 12),
-        "lean fp32, prefix cached": (fresh(policies["fp32"]), len(observations)),
+        LEAN_FP32: (fresh(policies["fp32"]), len(observations)),
         "lean bf16, prefix cached": (fresh(policies["unpacked"]), len(observations)),
         "lean bf16, prefix cached, packed weights": (fresh(policies["fast fresh"]), len(observations)),
         DEFAULT: (driving(fast), len(observations)),
         COMPILED: (driving(policies["compiled"]), len(observations)),
-        COMPILED_INT4: (driving(policies["compiled int4"]), len(observations)),
+        **{name: (driving(policies[weights]), len(observations)) for weights, name in COMPILED_WEIGHTS.items()},
     }
-    latency = {name: summary_ms(t) for name, t in interleaved_times(variants, observations).items()}
+    times, outputs = interleaved_times(variants, observations)
+    latency = {name: summary_ms(t) for name, t in times.items()}
+    close = agreement(outputs, LEAN_FP32)
     reused = reused_share(fast, observations)
-    parts = decision_parts(fast, observations)
-    for policy in (fast, policies["compiled"], policies["compiled int4"]):
+    parts = {"default": decision_parts(fast, observations),
+             "--compile": decision_parts(policies["compiled"], observations)}
+    for policy in (fast, *policies.values()):
         policy.clear_cache(suffixes=True)
     batch8 = interleaved_times({"fresh": (fresh(policies["fast fresh"]), 8), "driving": (driving(fast), 8),
-                                "compiled": (driving(policies["compiled"]), 8)}, tracks, 8)
+                                "compiled": (driving(policies["compiled"]), 8)}, tracks, 8)[0]
     throughput = {name: 8 / float(np.median(times[1:])) for name, times in batch8.items()}
     suffix_tokens = [len(tokens) for tokens in fast.features_extractor.suffix_tokens(observations)]
     memo = ppo_epoch_seconds(fast, observations, memoised=True)
@@ -320,7 +349,7 @@ def main() -> None:
     steal = steal_share(steal_start)
     baseline = latency[PLAIN]["median_ms"]
     default, compiled = latency[DEFAULT]["median_ms"], latency[COMPILED]["median_ms"]
-    compiled_int4 = latency[COMPILED_INT4]["median_ms"]
+    others = {weights: latency[name]["median_ms"] for weights, name in COMPILED_WEIGHTS.items()}
 
     def verdict(ms: float) -> str:
         return "met" if ms <= 30 and baseline / ms >= 10 else "not met"
@@ -332,30 +361,37 @@ def main() -> None:
         f"{len(observations)} observations from `lane-4-density-2.0`; scenario suffix median "
         f"{np.median(suffix_tokens):.0f} tokens (prefix cached), of which consecutive decisions share a median "
         f"{reused:.0%} with the previous one. CPU steal during the run (time the hypervisor gave these "
-        f"cores to other guests): {steal:.0%}. Variants take turns on each observation.",
+        f"cores to other guests): {steal:.0%}. Variants take turns on blocks of {BLOCK} consecutive "
+        "observations; the heads are the default checkpoint's.",
         "",
         "## Decision latency, batch 1 (observation → action probabilities)",
         "",
-        "| path | median [ms] | p95 [ms] | speed-up vs plain |",
-        "|---|---|---|---|",
-        *[f"| {name} | {r['median_ms']:.1f} | {r['p95_ms']:.1f} | {baseline / r['median_ms']:.1f}x |"
+        "| path | median [ms] | p95 [ms] | speed-up vs plain | max \\|Δp\\| vs fp32 | median \\|Δp\\| | same action |",
+        "|---|---|---|---|---|---|---|",
+        *[f"| {name} | {r['median_ms']:.1f} | {r['p95_ms']:.1f} | {baseline / r['median_ms']:.1f}x | "
+          f"{close[name]['max_abs']:.3f} | {close[name]['median_abs']:.4f} | {close[name]['same_argmax']:.0%} |"
           for name, r in latency.items()],
         "",
+        "Δp: the action probabilities' difference from the lean fp32 path's (which equals the plain path "
+        "within 1e-3, `tests/test_policy.py`) on the same observations (the plain path: its first 12).",
+        "",
         f"Default path: **{default:.1f} ms** per decision, **{baseline / default:.1f}x** faster than the plain "
-        f"fp32 forward (target ≤ 30 ms and ≥ 10x: {verdict(default)}). With `--compile`: **{compiled:.1f} ms**, "
-        f"**{baseline / compiled:.1f}x** ({verdict(compiled)}), after compiling for {compile_s[1]:.0f} s in this "
-        f"process (one graph for any batch: the first batch-8 call took {compile_s[8]:.1f} s). Holding the frozen "
-        f"weights as int4 ({int4_line}): {compiled_int4:.1f} ms, {compiled / compiled_int4:.2f}x the speed of "
-        f"the compiled pass with bf16 weights.",
+        f"fp32 forward (target ≤ 30 ms and ≥ 10x: {verdict(default)}). With `--compile` ({compiled_line}): "
+        f"**{compiled:.1f} ms**, **{baseline / compiled:.1f}x** ({verdict(compiled)}), after compiling for "
+        f"{compile_s[1]:.0f} s in this process (one graph for any batch: the first batch-8 call took "
+        f"{compile_s[8]:.1f} s). Compiled with its frozen weights as bf16: {others['bf16']:.1f} ms "
+        f"({others['bf16'] / compiled:.2f}x the time of int8); as int4 ({weights_lines['int4']}): "
+        f"{others['int4']:.1f} ms ({others['int4'] / compiled:.2f}x).",
         f"Throughput at batch 8 (8 tracks in lock-step, 7 consecutive steps, as an evaluation worker decides "
         f"them): {throughput['driving']:.1f} decisions/s with suffix reuse, {throughput['fresh']:.1f} without, "
         f"{throughput['compiled']:.1f} with suffix reuse and `--compile`.",
         "",
-        "Where the default path's time goes (medians, batch 1):",
+        "Where the time goes (medians, batch 1, consecutive decisions):",
         "",
-        "| part | median [ms] |",
-        "|---|---|",
-        *[f"| {name} | {r['median_ms']:.1f} |" for name, r in parts.items()],
+        "| part | default [ms] | `--compile` [ms] |",
+        "|---|---|---|",
+        *[f"| {name} | {r['median_ms']:.1f} | {parts['--compile'][name]['median_ms']:.1f} |"
+          for name, r in parts["default"].items()],
         "",
         "## PPO update (one epoch over the rollout, minibatch 32)",
         "",
@@ -375,7 +411,7 @@ def main() -> None:
         f"{first_load:.1f} s, later runs {later_load:.1f} s (process start to a built policy).",
     ]
     write_report("bench_policy", lines, {"machine": machine(), "cpu_steal": steal, "reused_share": reused,
-                                         "latency": latency, "parts": parts,
+                                         "latency": latency, "agreement_vs_fp32": close, "parts": parts,
                                          "throughput_batch8": throughput, "compile_s": compile_s,
                                          "ppo_epoch_s": {"memoised": memo, "recompute": recompute},
                                          "training": training, "peak_rss_mib": peak,

@@ -21,6 +21,7 @@ from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
+from larl.config import COMPILED_WEIGHTS
 from larl.model_files import load_tokenizer
 from larl.policy.backbone import Backbone
 from larl.policy.llama import MATRICES
@@ -29,6 +30,7 @@ from larl.prompt import PromptTemplate
 from larl.state import decode
 
 DEFAULT_NET_ARCH = {"pi": [256], "vf": [256]}
+WEIGHT_FORMATS = {"bf16": None, "int8": 8, "int4": 4}  # compiled frozen weights → bits of their codes
 
 
 class LLMFeaturesExtractor(BaseFeaturesExtractor):
@@ -144,19 +146,21 @@ class LLMActorCriticPolicy(ActorCriticPolicy):
     def clear_cache(self, suffixes: bool = False) -> None:
         self.features_extractor.clear_cache(suffixes)
 
-    def compile_backbone(self, int4: bool = False) -> str:
+    def compile_backbone(self, weights: str = COMPILED_WEIGHTS) -> str:
         """Compile the frozen layers (:meth:`larl.policy.backbone.Backbone.compile_frozen`) with
-        bf16 weights (``--compile``) or, with ``int4``, int4 weights where the model's lie on a
-        4-bit grid (faster only where memory bandwidth is the limit: see ``make bench-policy``);
-        returns a line saying what was compiled."""
-        extractor = self.features_extractor
-        weights = load_weights(model_dir(extractor.model))[1] if int4 else None
-        errors = extractor.backbone.compile_frozen(weights)
-        if not int4:
+        their weights held as ``weights``: "int8" (``--compile``: the fastest on this project's
+        2-core CPU, ``make bench-policy``), "int4" (where the model's lie on a 4-bit grid) or
+        "bf16"; returns a line saying what was compiled."""
+        if weights not in WEIGHT_FORMATS:
+            raise ValueError(f"unknown weight format {weights!r}; known: {', '.join(WEIGHT_FORMATS)}")
+        extractor, bits = self.features_extractor, WEIGHT_FORMATS[weights]
+        fp32 = None if bits is None else load_weights(model_dir(extractor.model))[1]
+        errors = extractor.backbone.compile_frozen(bits, fp32)
+        if bits is None:
             return "frozen layers compiled (bf16 weights)"
         total = len(extractor.backbone.frozen) * len(MATRICES)
         held = f" (largest weight error {max(errors):.2g})" if errors else ""
-        return f"frozen layers compiled: {len(errors)} of {total} weight matrices int4{held}, the others bf16"
+        return f"frozen layers compiled: {len(errors)} of {total} weight matrices {weights}{held}, the others bf16"
 
     def action_probabilities(self, observations: np.ndarray) -> np.ndarray:
         """π(a|s) for a batch of observations (B, obs_dim), as numpy (B, 3)."""

@@ -75,6 +75,7 @@ class Backbone(nn.Module):
         self.suffix_cache = SuffixCache(suffix_cache)
         self.reused_tokens = 0  # suffix tokens (all samples) that the last frozen_sequences call reused
         self._compiled_pass = None
+        self._top_prefix: tuple[tuple[int, ...], list] | None = None  # (weight versions, _prefix_keys_values())
 
     @property
     def frozen_dtype(self) -> torch.dtype:
@@ -97,6 +98,7 @@ class Backbone(nn.Module):
             keys.append(k)
             values.append(v)
         self.prefix_keys, self.prefix_values, self.prefix_hidden = torch.stack(keys), torch.stack(values), x
+        self._top_prefix = None
 
     def _suffix_mask(self, t: int, dtype: torch.dtype = torch.float32) -> torch.Tensor:
         """(T, P + T) additive mask: every suffix query sees the whole prefix and the suffix causally.
@@ -131,30 +133,34 @@ class Backbone(nn.Module):
             values.append(v)
         return x, torch.stack(keys), torch.stack(values)
 
-    def compile_frozen(self, weights: dict[str, torch.Tensor] | None = None, mode: str = "max-autotune") -> list[float]:
+    def compile_frozen(self, bits: int | None = None, weights: dict[str, torch.Tensor] | None = None,
+                       mode: str = "max-autotune") -> list[float]:
         """Compile the frozen layers' pass of :meth:`frozen_sequences` with TorchInductor (opt-in:
         ``--compile``): the frozen weights become constants of the graph (``freezing``) and the
-        elementwise ops (norms, rotary, SwiGLU, residuals) are fused. Given ``weights`` (the fp32
-        tensors the backbone was built from), each frozen matrix among them that lies on a 4-bit
-        grid — all of the bundled SmolLM2's (its GGUF is Q4_1) — is held as int4
-        (:mod:`larl.policy.int4`: AMX int4 GEMMs, a quarter of the bytes to stream); without
-        ``weights``, or off the grid, they stay bf16 (AMX bf16 GEMMs). One graph, dynamic in the
-        token counts (a batch is one packed sequence); it costs minutes of compilation in a new
-        process (less once TorchInductor's on-disk cache holds it), so it pays off in long runs only.
+        elementwise ops (norms, rotary, SwiGLU, residuals) are fused. With ``bits`` (8 or 4), each
+        frozen matrix is held as integer codes quantized from ``weights`` (the fp32 tensors the
+        backbone was built from; :data:`larl.policy.llama.QUANTIZED`): int8 (:mod:`larl.policy.int8`,
+        half the bytes to stream), or int4 where a matrix lies on a 4-bit grid — all of the bundled
+        SmolLM2's, its GGUF is Q4_1 — (:mod:`larl.policy.int4`, a quarter); without ``bits``, or off
+        the grid, they stay bf16. Each becomes an AMX GEMM. One graph, dynamic in the token counts
+        (a batch is one packed sequence); it costs minutes of compilation in a new process (less
+        once TorchInductor's on-disk cache holds it), so it pays off in long runs only.
 
-        Returns the largest weight error (|de-quantized − fp32|) of each matrix held as int4."""
+        Returns the largest weight error (|de-quantized − fp32|) of each matrix held as codes."""
         import torch._inductor.config as inductor_config
         import torch.fx.experimental._config as shape_config
 
         if self.frozen_dtype != torch.bfloat16:
             raise ValueError("compile_frozen is for the bf16 frozen layers")
+        if bits is not None and weights is None:
+            raise ValueError("quantized weights need the fp32 weights to quantize")
         inductor_config.freezing = True
         shape_config.use_duck_shape = False  # equal sizes (say R = H_kv) must not become one symbol
         errors = []
         for block in self.frozen:
             block.unpack()  # TorchInductor packs the weights itself
-            if weights is not None:
-                errors += block.hold_int4(weights)
+            if bits is not None:
+                errors += block.hold_quantized(weights, bits)
         compiled = torch.compile(self._frozen_pass, mode=mode)
 
         def frozen_pass(ids, cos, sin, mask, reused):
@@ -229,16 +235,32 @@ class Backbone(nn.Module):
         self.reused_tokens = sum(reuse)
         return sequences
 
+    def _prefix_keys_values(self) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        """The prefix's keys and values (1, H_kv, P, d) in each trainable layer, fp32. Recomputed
+        while gradients flow (a PPO update); otherwise kept until a trainable weight changes (an
+        optimizer step or a load bumps the tensors' version counters)."""
+        versions = tuple(p._version for p in self.trainable.parameters())
+        if torch.is_grad_enabled() or self._top_prefix is None or self._top_prefix[0] != versions:
+            p = self.prefix_len
+            prefix, cos, sin = self.prefix_hidden.float(), self.cos[:p], self.sin[:p]
+            keys_values = []
+            for block in self.trainable[:-1]:
+                prefix, kv = block(prefix, cos, sin)
+                keys_values.append(kv)
+            keys_values.append(self.trainable[-1].key_values(prefix, cos, sin))
+            if torch.is_grad_enabled():
+                return keys_values
+            self._top_prefix = versions, keys_values
+        return self._top_prefix[1]
+
     def top_forward(self, suffix_hidden: torch.Tensor, last: torch.Tensor) -> torch.Tensor:
         """Features (B, D) in fp32: the trainable layers and final norm at token ``last`` (B,)."""
         p, (b, t, _) = self.prefix_len, suffix_hidden.shape
-        prefix, suffix = self.prefix_hidden.float(), suffix_hidden.float()
-        cos_p, sin_p, cos_s, sin_s = self.cos[:p], self.sin[:p], self.cos[p:p + t], self.sin[p:p + t]
-        for block in self.trainable[:-1]:
-            prefix, kv = block(prefix, cos_p, sin_p)
+        suffix, cos_s, sin_s = suffix_hidden.float(), self.cos[p:p + t], self.sin[p:p + t]
+        *lower, (k_p, v_p) = self._prefix_keys_values()
+        for block, kv in zip(self.trainable[:-1], lower, strict=True):
             suffix, _ = block(suffix, cos_s, sin_s, kv, self._suffix_mask(t))
         top = self.trainable[-1]
-        k_p, v_p = top.key_values(prefix, cos_p, sin_p)
         k_s, v_s = top.key_values(suffix, cos_s, sin_s)
         keys = torch.cat([k_p.expand(b, -1, -1, -1), k_s], dim=2)
         values = torch.cat([v_p.expand(b, -1, -1, -1), v_s], dim=2)

@@ -13,11 +13,15 @@ import torch.nn.functional as F
 from torch import nn
 
 from larl.policy.int4 import int4_linear, pack_int4
+from larl.policy.int8 import int8_linear, pack_int8
 from larl.policy.weights import DecoderShape
 
 # the fused weight matrices of a layer: name → the Hugging Face projections stacked in it (rows)
 MATRICES = {"qkv": ("self_attn.q_proj", "self_attn.k_proj", "self_attn.v_proj"), "o": ("self_attn.o_proj",),
             "gate_up": ("mlp.gate_proj", "mlp.up_proj"), "down": ("mlp.down_proj",)}
+# weights held as integer codes (bits → pack, linear): pack(fp32 (N, K), dtype) gives (codes,
+# scales, max_error) or None where the matrix does not fit the format; linear(x, codes, scales)
+QUANTIZED = {4: (pack_int4, int4_linear), 8: (pack_int8, int8_linear)}
 # every parameter of a layer, in registration order (the order of the optimizer state in checkpoints)
 PARAMETERS = {"input_norm": ("input_layernorm",), "qkv": MATRICES["qkv"], "o": MATRICES["o"],
               "post_norm": ("post_attention_layernorm",), "gate_up": MATRICES["gate_up"], "down": MATRICES["down"]}
@@ -62,7 +66,7 @@ class LlamaBlock(nn.Module):
         for name, sources in PARAMETERS.items():
             setattr(self, name, nn.Parameter(fused(weights, prefix, sources).to(dtype).clone()))
         self._packed: dict[str, torch.Tensor] = {}
-        self._int4: set[str] = set()  # matrices held as int4 buffers ``<name>_int4``, ``<name>_int4_scales``
+        self._quantized: dict[str, int] = {}  # name → bits of a matrix held as ``<name>_q``, ``<name>_q_scales``
 
     def pack(self, batch_hint: int = 64) -> bool:
         """Pre-pack the (frozen, inference-only) weights into oneDNN's layout, which runs bf16
@@ -77,23 +81,26 @@ class LlamaBlock(nn.Module):
         """Drop the pre-packed weights (back to plain matmuls)."""
         self._packed = {}
 
-    def hold_int4(self, weights: dict[str, torch.Tensor]) -> list[float]:
-        """Hold each weight matrix whose fp32 original (``weights`` by Hugging Face name, as at
-        construction) lies on a 4-bit grid as packed int4 buffers (:mod:`larl.policy.int4`), used
-        by the matmuls instead of its bf16 copy; returns the ``max_error`` of each one held."""
+    def hold_quantized(self, weights: dict[str, torch.Tensor], bits: int) -> list[float]:
+        """Hold each weight matrix as ``bits``-bit codes (:data:`QUANTIZED`: int4 where its fp32
+        original lies on a 4-bit grid, :mod:`larl.policy.int4`; int8 always, :mod:`larl.policy.int8`),
+        quantized from its fp32 original (``weights`` by Hugging Face name, as at construction) and
+        used by the matmuls instead of its bf16 copy; returns the ``max_error`` of each one held."""
+        pack, _ = QUANTIZED[bits]
         errors = []
         for name, sources in MATRICES.items():
-            packed = pack_int4(fused(weights, self.prefix, sources), getattr(self, name).dtype)
+            packed = pack(fused(weights, self.prefix, sources), getattr(self, name).dtype)
             if packed is not None:
-                self.register_buffer(f"{name}_int4", packed[0], persistent=False)
-                self.register_buffer(f"{name}_int4_scales", packed[1], persistent=False)
-                self._int4.add(name)
+                self.register_buffer(f"{name}_q", packed[0], persistent=False)
+                self.register_buffer(f"{name}_q_scales", packed[1], persistent=False)
+                self._quantized[name] = bits
                 errors.append(packed[2])
         return errors
 
     def _linear(self, x: torch.Tensor, name: str) -> torch.Tensor:
-        if name in self._int4:
-            return int4_linear(x, getattr(self, f"{name}_int4"), getattr(self, f"{name}_int4_scales"))
+        if name in self._quantized:
+            _, linear = QUANTIZED[self._quantized[name]]
+            return linear(x, getattr(self, f"{name}_q"), getattr(self, f"{name}_q_scales"))
         packed = self._packed.get(name)
         if packed is not None:
             return torch.ops.mkldnn._linear_pointwise(x, packed, None, "none", [], "")
