@@ -44,9 +44,9 @@ def test_compiled_frozen_pass_matches_eager_for_batches_and_reuse(bits):
     prefix = torch.arange(3, 23)
     for backbone in (eager, compiled):
         backbone.set_prefix(prefix)
-    errors = compiled.compile_frozen(bits, weights)
-    assert len(errors) == (0 if bits is None else 4 * compiled.n_frozen)  # every matrix held as codes
     torch._dynamo.utils.counters.clear()
+    errors = compiled.compile_frozen(bits, weights)  # compiles its graph
+    assert len(errors) == (0 if bits is None else 4 * compiled.n_frozen)  # every matrix held as codes
     base = (5, 6, 7, 8, 9, 10, 11, 12)
     decisions = [  # batches of suffixes: fresh, sharing a prefix with a cached one, exact repeats, varied lengths
         [base], [base[:5] + (40, 41, 42)], [base, base[:2] + (30,) * 9, (50, 51)], [base[:6] + (33,)],
@@ -58,4 +58,4 @@ def test_compiled_frozen_pass_matches_eager_for_batches_and_reuse(bits):
             error = (got.float() - want.float()).norm() / want.float().norm()
             assert error < 0.02, f"compiled differs from eager by {error:.3f} (relative)"
     assert compiled.reused_tokens > 0
-    assert torch._dynamo.utils.counters["stats"]["unique_graphs"] == 1  # any batch, any lengths
+    assert torch._dynamo.utils.counters["stats"]["unique_graphs"] == 1  # the same for any batch, any lengths

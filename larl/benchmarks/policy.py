@@ -45,6 +45,7 @@ from larl.env import LARLEnv
 from larl.evaluate import DEFAULT_CHECKPOINT
 from larl.policy.actor_critic import LLMActorCriticPolicy
 from larl.policy.backbone import load_model, reference_features
+from larl.policy.llama import PARAMETERS
 from larl.state import decode
 
 PLAIN = "plain fp32, whole prompt (Hugging Face)"
@@ -139,8 +140,19 @@ def driving(policy: LLMActorCriticPolicy):
 
 
 def plain_decide(policy: LLMActorCriticPolicy, hf_model):
-    """Baseline: the whole prompt through the Hugging Face model in fp32, then the same heads."""
+    """Baseline: the whole prompt through the Hugging Face model in fp32 (its top layers and final
+    norm replaced by the policy's trained ones), then the same heads."""
     extractor = policy.features_extractor
+    backbone = extractor.backbone
+    with torch.no_grad():
+        for index, block in enumerate(backbone.trainable, start=backbone.n_frozen):
+            layer = hf_model.model.layers[index]
+            for name, sources in PARAMETERS.items():
+                targets = [layer.get_submodule(source).weight for source in sources]
+                for target, part in zip(targets, getattr(block, name).split([t.shape[0] for t in targets]),
+                                        strict=True):
+                    target.copy_(part)
+        hf_model.model.norm.weight.copy_(backbone.final_norm)
 
     def decide(chunk):
         prompts = [extractor.template.full(decode(row)) for row in chunk]

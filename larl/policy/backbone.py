@@ -27,6 +27,7 @@ from larl.policy.suffix_cache import CachedSuffix, SuffixCache
 from larl.policy.weights import DecoderShape, load_weights, model_dir
 
 DTYPES = {"bfloat16": torch.bfloat16, "float32": torch.float32}
+COMPILE_TOKENS = 32  # new tokens of the input the compiled pass is tuned on (a decision: ~20-60)
 
 
 def load_model(model: str | None = None):
@@ -133,18 +134,19 @@ class Backbone(nn.Module):
             values.append(v)
         return x, torch.stack(keys), torch.stack(values)
 
-    def compile_frozen(self, bits: int | None = None, weights: dict[str, torch.Tensor] | None = None,
-                       mode: str = "max-autotune") -> list[float]:
+    def compile_frozen(self, bits: int | None = None, weights: dict[str, torch.Tensor] | None = None) -> list[float]:
         """Compile the frozen layers' pass of :meth:`frozen_sequences` with TorchInductor (opt-in:
-        ``--compile``): the frozen weights become constants of the graph (``freezing``) and the
-        elementwise ops (norms, rotary, SwiGLU, residuals) are fused. With ``bits`` (8 or 4), each
+        ``--compile``): the frozen weights become constants of the graph (``freezing``), the
+        elementwise ops (norms, rotary, SwiGLU, residuals) are fused, the GEMMs autotuned
+        (``max_autotune``) and the kernels called from generated C++ (``cpp_wrapper``: no Python
+        between the ~600 kernel calls of a pass). With ``bits`` (8 or 4), each
         frozen matrix is held as integer codes quantized from ``weights`` (the fp32 tensors the
         backbone was built from; :data:`larl.policy.llama.QUANTIZED`): int8 (:mod:`larl.policy.int8`,
         half the bytes to stream), or int4 where a matrix lies on a 4-bit grid — all of the bundled
         SmolLM2's, its GGUF is Q4_1 — (:mod:`larl.policy.int4`, a quarter); without ``bits``, or off
         the grid, they stay bf16. Each becomes an AMX GEMM. One graph, dynamic in the token counts
-        (a batch is one packed sequence); it costs minutes of compilation in a new process (less
-        once TorchInductor's on-disk cache holds it), so it pays off in long runs only.
+        (a batch is one packed sequence), compiled here; it costs minutes of compilation in a new
+        process (less once TorchInductor's on-disk cache holds it), so it pays off in long runs only.
 
         Returns the largest weight error (|de-quantized − fp32|) of each matrix held as codes."""
         import torch._inductor.config as inductor_config
@@ -155,13 +157,14 @@ class Backbone(nn.Module):
         if bits is not None and weights is None:
             raise ValueError("quantized weights need the fp32 weights to quantize")
         inductor_config.freezing = True
+        inductor_config.cpp_wrapper = True
         shape_config.use_duck_shape = False  # equal sizes (say R = H_kv) must not become one symbol
         errors = []
         for block in self.frozen:
             block.unpack()  # TorchInductor packs the weights itself
             if bits is not None:
                 errors += block.hold_quantized(weights, bits)
-        compiled = torch.compile(self._frozen_pass, mode=mode)
+        compiled = torch.compile(self._frozen_pass, mode="max-autotune")
 
         def frozen_pass(ids, cos, sin, mask, reused):
             """The compiled pass on a packed sequence, told which sizes vary: new tokens T, reused
@@ -173,6 +176,11 @@ class Backbone(nn.Module):
             return compiled(ids, cos, sin, mask, reused)
 
         self._compiled_pass = frozen_pass
+        # compile now, on a decision-sized input: TorchInductor tunes each GEMM for the sizes it
+        # first sees (the int8 one, first seen on a batch of hundreds of tokens, would stay an
+        # eager kernel ~10x slower on every later decision)
+        self.frozen_sequences([(0,) * COMPILE_TOKENS])
+        self.suffix_cache.clear()
         return errors
 
     @torch.no_grad()
