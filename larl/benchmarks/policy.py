@@ -317,16 +317,15 @@ def main() -> None:
         policy.load_trainable_state_dict(fast.trainable_state_dict())
     for block in policies["unpacked"].features_extractor.backbone.frozen:
         block.unpack()
+    begin = time.perf_counter()
     compiled_line = policies["compiled"].compile_backbone()
+    compile_s = {"compile_backbone": time.perf_counter() - begin}
     weights_lines = {weights: policies[weights].compile_backbone(weights) for weights in COMPILED_WEIGHTS}
     tracks = record_tracks(env, 8, 8)
-    compile_s = {}
-    for batch in (1, 8):  # warm-up; for the compiled policy, its graph's compilation
+    for batch in (1, 8):  # warm-up (and a check that no batch compiles another graph)
         begin = time.perf_counter()
         fresh(policies["compiled"])(tracks[:batch])
-        compile_s[batch] = time.perf_counter() - begin
-    for weights in COMPILED_WEIGHTS:
-        fresh(policies[weights])(tracks[:1])  # its graph
+        compile_s[f"first batch-{batch} call"] = time.perf_counter() - begin
     for policy in (fast, *policies.values()):
         fresh(policy)(observations[-2:])
         policy.clear_cache(suffixes=True)
@@ -390,8 +389,9 @@ def main() -> None:
         f"Default path: **{default:.1f} ms** per decision, **{baseline / default:.1f}x** faster than the plain "
         f"fp32 forward (target ≤ 30 ms and ≥ 10x: {verdict(default)}). With `--compile` ({compiled_line}): "
         f"**{compiled:.1f} ms**, **{baseline / compiled:.1f}x** ({verdict(compiled)}), after compiling for "
-        f"{compile_s[1]:.0f} s in this process (one graph for any batch: the first batch-8 call took "
-        f"{compile_s[8]:.1f} s). Compiled with its frozen weights as bf16: {others['bf16']:.1f} ms "
+        f"{compile_s['compile_backbone']:.0f} s in this process (one graph for any batch: the first batch-8 call "
+        f"took {compile_s['first batch-8 call']:.1f} s). Compiled with its frozen weights as bf16: "
+        f"{others['bf16']:.1f} ms "
         f"({others['bf16'] / compiled:.2f}x the time of int8); as int4 ({weights_lines['int4']}): "
         f"{others['int4']:.1f} ms ({others['int4'] / compiled:.2f}x).",
         f"Throughput at batch 8 (8 tracks in lock-step, 7 consecutive steps, as an evaluation worker decides "
