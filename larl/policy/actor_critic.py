@@ -24,13 +24,14 @@ from torch import nn
 from larl.config import COMPILED_WEIGHTS
 from larl.model_files import load_tokenizer
 from larl.policy.backbone import Backbone
-from larl.policy.llama import MATRICES
+from larl.policy.llama import MATRICES, QUANTIZED
 from larl.policy.weights import load_weights, model_dir
 from larl.prompt import PromptTemplate
 from larl.state import decode
 
 DEFAULT_NET_ARCH = {"pi": [256], "vf": [256]}
-WEIGHT_FORMATS = {"bf16": None, "int8": 8, "int4": 4}  # compiled frozen weights → bits of their codes
+# how compile_backbone can hold the frozen weights → bits of their codes (None: bf16, no codes)
+WEIGHT_FORMATS = {"bf16": None, **{f"int{bits}": bits for bits in QUANTIZED}}
 
 
 class LLMFeaturesExtractor(BaseFeaturesExtractor):

@@ -247,19 +247,19 @@ class Backbone(nn.Module):
         """The prefix's keys and values (1, H_kv, P, d) in each trainable layer, fp32. Recomputed
         while gradients flow (a PPO update); otherwise kept until a trainable weight changes (an
         optimizer step or a load bumps the tensors' version counters)."""
-        versions = tuple(p._version for p in self.trainable.parameters())
-        if torch.is_grad_enabled() or self._top_prefix is None or self._top_prefix[0] != versions:
-            p = self.prefix_len
-            prefix, cos, sin = self.prefix_hidden.float(), self.cos[:p], self.sin[:p]
-            keys_values = []
-            for block in self.trainable[:-1]:
-                prefix, kv = block(prefix, cos, sin)
-                keys_values.append(kv)
-            keys_values.append(self.trainable[-1].key_values(prefix, cos, sin))
-            if torch.is_grad_enabled():
-                return keys_values
+        training, versions = torch.is_grad_enabled(), tuple(p._version for p in self.trainable.parameters())
+        if not training and self._top_prefix is not None and self._top_prefix[0] == versions:
+            return self._top_prefix[1]
+        p = self.prefix_len
+        prefix, cos, sin = self.prefix_hidden.float(), self.cos[:p], self.sin[:p]
+        keys_values = []
+        for block in self.trainable[:-1]:
+            prefix, kv = block(prefix, cos, sin)
+            keys_values.append(kv)
+        keys_values.append(self.trainable[-1].key_values(prefix, cos, sin))
+        if not training:
             self._top_prefix = versions, keys_values
-        return self._top_prefix[1]
+        return keys_values
 
     def top_forward(self, suffix_hidden: torch.Tensor, last: torch.Tensor) -> torch.Tensor:
         """Features (B, D) in fp32: the trainable layers and final norm at token ``last`` (B,)."""
