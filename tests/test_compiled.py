@@ -45,7 +45,8 @@ def test_compiled_frozen_pass_matches_eager_for_batches_and_reuse(bits):
     for backbone in (eager, compiled):
         backbone.set_prefix(prefix)
     torch._dynamo.utils.counters.clear()
-    errors = compiled.compile_frozen(bits, weights)  # compiles its graph
+    errors = compiled.compile_frozen(bits, weights)  # compiles its graphs: one sample, several
+    assert torch._dynamo.utils.counters["stats"]["unique_graphs"] == 2
     assert len(errors) == (0 if bits is None else 4 * compiled.n_frozen)  # every matrix held as codes
     base = (5, 6, 7, 8, 9, 10, 11, 12)
     decisions = [  # batches of suffixes: fresh, sharing a prefix with a cached one, exact repeats, varied lengths
@@ -58,4 +59,4 @@ def test_compiled_frozen_pass_matches_eager_for_batches_and_reuse(bits):
             error = (got.float() - want.float()).norm() / want.float().norm()
             assert error < 0.02, f"compiled differs from eager by {error:.3f} (relative)"
     assert compiled.reused_tokens > 0
-    assert torch._dynamo.utils.counters["stats"]["unique_graphs"] == 1  # the same for any batch, any lengths
+    assert torch._dynamo.utils.counters["stats"]["unique_graphs"] == 2  # no more for any batch, any lengths

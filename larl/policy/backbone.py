@@ -113,12 +113,14 @@ class Backbone(nn.Module):
 
     def _frozen_pass(self, ids: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor, mask: torch.Tensor,
                      reused: tuple[torch.Tensor, torch.Tensor] | None = None,
+                     layout: tuple[torch.Tensor, torch.Tensor] | None = None,
                      ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Frozen layers on new suffix tokens ``ids`` (B, T) after the prefix and, if given,
         ``reused`` suffix keys/values (each (L, B, H_kv, R, d)); ``cos``/``sin`` are the new tokens'
         rotary tables, ``mask`` the additive attention mask over [prefix, reused, new]. Returns
         the hidden states (B, T, D) at layer N_f and this pass's keys and values (each
-        (L, B, H_kv, T, d))."""
+        (L, B, H_kv, T, d)). With ``layout`` (:meth:`LlamaBlock.forward`), ``ids`` (1, T) packs
+        several samples' tokens and ``reused`` and ``mask`` are per sample."""
         if self.prefix_hidden is None:
             raise RuntimeError("call set_prefix() first")
         x = self.embed(ids)
@@ -127,9 +129,9 @@ class Backbone(nn.Module):
         for layer, block in enumerate(self.frozen):
             past = self.prefix_keys[layer], self.prefix_values[layer]
             if reused is not None:
-                past = tuple(torch.cat([cached.expand(ids.shape[0], -1, -1, -1), extra[layer]], dim=2)
+                past = tuple(torch.cat([cached.expand(extra.shape[1], -1, -1, -1), extra[layer]], dim=2)
                              for cached, extra in zip(past, reused, strict=True))
-            x, (k, v) = block(x, cos, sin, past, mask)
+            x, (k, v) = block(x, cos, sin, past, mask, layout)
             keys.append(k)
             values.append(v)
         return x, torch.stack(keys), torch.stack(values)
@@ -144,9 +146,10 @@ class Backbone(nn.Module):
         backbone was built from; :data:`larl.policy.llama.QUANTIZED`): int8 (:mod:`larl.policy.int8`,
         half the bytes to stream), or int4 where a matrix lies on a 4-bit grid — all of the bundled
         SmolLM2's, its GGUF is Q4_1 — (:mod:`larl.policy.int4`, a quarter); without ``bits``, or off
-        the grid, they stay bf16. Each becomes an AMX GEMM. One graph, dynamic in the token counts
-        (a batch is one packed sequence), compiled here; it costs minutes of compilation in a new
-        process (less once TorchInductor's on-disk cache holds it), so it pays off in long runs only.
+        the grid, they stay bf16. Each becomes an AMX GEMM. Two graphs, one sample and several (the GEMMs on one packed
+        sequence, attention per sample), each dynamic in the token counts, compiled here; they cost
+        minutes of compilation in a new process (~1.5 min once TorchInductor's on-disk cache holds
+        them), so they pay off in long runs only.
 
         Returns the largest weight error (|de-quantized − fp32|) of each matrix held as codes."""
         import torch._inductor.config as inductor_config
@@ -166,20 +169,25 @@ class Backbone(nn.Module):
                 errors += block.hold_quantized(weights, bits)
         compiled = torch.compile(self._frozen_pass, mode="max-autotune")
 
-        def frozen_pass(ids, cos, sin, mask, reused):
-            """The compiled pass on a packed sequence, told which sizes vary: new tokens T, reused
-            slots R, keys S = P + R + T."""
-            for tensor, dims in ((ids, (1,)), (cos, (2,)), (sin, (2,)), (mask, (2, 3)), (reused[0], (3,)),
-                                 (reused[1], (3,))):
+        def frozen_pass(ids, cos, sin, mask, reused, layout):
+            """The compiled pass on a packed sequence, told which sizes vary: packed new tokens T,
+            per sample reused slots R, new tokens N and keys P + R + N, and (with ``layout``) the
+            samples S ≥ 2. Two graphs: one sample (no layout) and several."""
+            sized = [(ids, (1,)), (cos, (2,)), (sin, (2,)), (mask, (2, 3)), (reused[0], (3,)), (reused[1], (3,))]
+            if layout is not None:
+                sized += [(mask, (0,)), (reused[0], (1,)), (reused[1], (1,)), (layout[0], (0, 1)), (layout[1], (0,))]
+            for tensor, dims in sized:
                 for dim in dims:
                     torch._dynamo.mark_dynamic(tensor, dim)
-            return compiled(ids, cos, sin, mask, reused)
+            return compiled(ids, cos, sin, mask, reused, layout)
 
         self._compiled_pass = frozen_pass
         # compile now, on a decision-sized input: TorchInductor tunes each GEMM for the sizes it
         # first sees (the int8 one, first seen on a batch of hundreds of tokens, would stay an
         # eager kernel ~10x slower on every later decision)
+        half = COMPILE_TOKENS // 2
         self.frozen_sequences([(0,) * COMPILE_TOKENS])
+        self.frozen_sequences([(1,) * half, (2,) * half])
         self.suffix_cache.clear()
         return errors
 
@@ -196,42 +204,47 @@ class Backbone(nn.Module):
         layers' results for the longest token prefix each shares with a recent suffix
         (:mod:`larl.policy.suffix_cache`); at least each suffix's last token is computed anew.
 
-        Sample i reuses r_i tokens and computes its other n_i. The batch runs as one packed
-        sequence of the Σ n_i new tokens (no padding to the longest sample: a batch costs its
-        real tokens), each at its own position, attending to the prefix, its own sample's r_i
-        reused keys/values (packed after the prefix) and its own sample's new tokens causally."""
+        Sample i reuses r_i tokens and computes its other n_i. The projections and the MLP run on
+        one packed sequence of the Σ n_i new tokens (no padding to the longest sample: a batch
+        costs its real tokens), each at its own position; attention runs per sample (padded to
+        the longest n_i and r_i), over the prefix, the sample's r_i reused keys/values and its
+        own new tokens causally — not over the whole batch's keys, which would grow with B²."""
         matches = [self.suffix_cache.longest_match(tokens) for tokens in suffixes]
         reuse = [min(n, len(tokens) - 1) for tokens, (_, n) in zip(suffixes, matches, strict=True)]
         new = [len(tokens) - r for tokens, r in zip(suffixes, reuse, strict=True)]
         # a compiled pass gets at least 2 reused slots and 2 new tokens (masked padding): sizes 0
         # and 1 would each specialise another graph
         pad = 0 if self._compiled_pass is None else 2
-        p, r_all, t = self.prefix_len, max(sum(reuse), pad), max(sum(new), pad)
+        p, r_max, n_max, t = self.prefix_len, max([*reuse, pad]), max([*new, pad]), max(sum(new), pad)
         ids = torch.zeros(1, t, dtype=torch.long)
         positions = torch.zeros(1, t, dtype=torch.long)
-        mask = torch.full((1, 1, t, p + r_all + t), float("-inf"))
-        mask[..., :p] = 0  # every token (padding too: no empty softmax row) sees the prefix
+        rows = torch.zeros(len(suffixes), n_max, dtype=torch.long)  # padding: token 0, output unused
+        slots = torch.zeros(t, dtype=torch.long)  # padding tokens: any slot, output unused
+        mask = torch.full((len(suffixes), 1, n_max, p + r_max + n_max), float("-inf"))
+        mask[..., :p] = 0  # every row (padding too: no empty softmax row) sees the prefix
         layers, _, heads, _, head_dim = self.prefix_keys.shape
-        reused = tuple(self.prefix_keys.new_zeros(layers, 1, heads, r_all, head_dim) for _ in range(2))
-        r_at, n_at = 0, 0  # where this sample's reused and new tokens start in the packed layout
-        for tokens, (entry, _), r, n in zip(suffixes, matches, reuse, new, strict=True):
-            rows = slice(n_at, n_at + n)
-            ids[0, rows] = torch.tensor(tokens[r:])
-            positions[0, rows] = p + r + torch.arange(n)
-            mask[0, 0, rows, p + r_at:p + r_at + r] = 0
-            mask[0, 0, rows, p + r_all + n_at:p + r_all + n_at + n] = torch.triu(
-                torch.full((n, n), float("-inf")), diagonal=1)
+        reused = tuple(self.prefix_keys.new_zeros(layers, len(suffixes), heads, r_max, head_dim) for _ in range(2))
+        n_at = 0  # where this sample's new tokens start in the packed sequence
+        for i, (tokens, (entry, _), r, n) in enumerate(zip(suffixes, matches, reuse, new, strict=True)):
+            packed = torch.arange(n_at, n_at + n)
+            ids[0, packed] = torch.tensor(tokens[r:])
+            positions[0, packed] = p + r + torch.arange(n)
+            rows[i, :n] = packed
+            slots[packed] = i * n_max + torch.arange(n)
+            mask[i, 0, :n, p:p + r] = 0
+            mask[i, 0, :n, p + r_max:p + r_max + n] = torch.triu(torch.full((n, n), float("-inf")), diagonal=1)
             if r > 0:
-                reused[0][:, 0, :, r_at:r_at + r] = entry.keys[:, :, :r]
-                reused[1][:, 0, :, r_at:r_at + r] = entry.values[:, :, :r]
-            r_at, n_at = r_at + r, n_at + n
+                reused[0][:, i, :, :r] = entry.keys[:, :, :r]
+                reused[1][:, i, :, :r] = entry.values[:, :, :r]
+            n_at += n
         frozen_pass = self._compiled_pass or self._frozen_pass
+        layout = (rows, slots) if len(suffixes) > 1 else None  # one sample: packed is per sample
         hidden, keys, values = frozen_pass(ids, self.cos[positions][:, None], self.sin[positions][:, None], mask,
-                                           reused if r_all > 0 else None)
+                                           reused if r_max > 0 else None, layout)
         sequences, n_at = [], 0
         for tokens, (entry, _), r, n in zip(suffixes, matches, reuse, new, strict=True):
-            rows = slice(n_at, n_at + n)
-            h, k, v = hidden[0, rows], keys[:, 0, :, rows], values[:, 0, :, rows]
+            span = slice(n_at, n_at + n)
+            h, k, v = hidden[0, span], keys[:, 0, :, span], values[:, 0, :, span]
             if r > 0:
                 h, k, v = (torch.cat([entry.hidden[:r], h]), torch.cat([entry.keys[:, :, :r], k], dim=2),
                            torch.cat([entry.values[:, :, :r], v], dim=2))

@@ -130,24 +130,35 @@ class LlamaBlock(nn.Module):
         return x + self._linear(F.silu(gate) * up, "down")
 
     def forward(self, x: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor, past: tuple | None = None,
-                mask: torch.Tensor | None = None) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
+                mask: torch.Tensor | None = None, layout: tuple[torch.Tensor, torch.Tensor] | None = None,
+                ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
         """Full layer on ``x`` (B, T, D) after cached ``past`` keys/values (1 or B, H_kv, P, d).
 
         ``mask`` (T, P + T) is added to the attention scores (0 where a query may attend, −inf
         where not); without it attention is causal with no past. Returns the output and this call's (keys, values).
+
+        With ``layout`` = (rows, slots), ``x`` (1, T, D) packs the tokens of several samples: the
+        projections run on the packed tokens, attention per sample — ``rows`` (S, N) are the
+        packed tokens of each of S samples (padded), ``slots`` (T,) each token's place in the
+        flattened (S·N) layout, ``past`` (S, H_kv, P, d) and ``mask`` (S, 1, N, P + N) per sample.
         """
         q_size, kv_size, _ = self._sizes
         qk, v = self._linear(rms_norm(x, self.input_norm, self.eps), "qkv").split([q_size + kv_size, kv_size], dim=-1)
         qk = apply_rotary(self._heads(qk, self.n_heads + self.n_kv), cos, sin)  # one rotation for q and k
         q, k = qk[:, : self.n_heads], qk[:, self.n_heads:]
         v = self._heads(v, self.n_kv)
-        keys, values = k, v
+        attend_q, attend_k, attend_v = (q, k, v) if layout is None else (
+            packed[0][:, layout[0]].transpose(0, 1) for packed in (q, k, v))
+        keys, values = attend_k, attend_v
         if past is not None:
-            batch = x.shape[0]
-            keys = torch.cat([past[0].expand(batch, -1, -1, -1), k], dim=2)
-            values = torch.cat([past[1].expand(batch, -1, -1, -1), v], dim=2)
-        attended = F.scaled_dot_product_attention(q, keys, values, attn_mask=mask, is_causal=mask is None,
+            batch = attend_q.shape[0]
+            keys = torch.cat([past[0].expand(batch, -1, -1, -1), attend_k], dim=2)
+            values = torch.cat([past[1].expand(batch, -1, -1, -1), attend_v], dim=2)
+        attended = F.scaled_dot_product_attention(attend_q, keys, values, attn_mask=mask, is_causal=mask is None,
                                                   enable_gqa=True)
+        if layout is not None:
+            samples, heads, n, d = attended.shape
+            attended = attended.transpose(0, 1).reshape(heads, samples * n, d)[:, layout[1]][None]
         return self._finish(x, attended), (k, v)
 
     def forward_last(self, x_last: torch.Tensor, cos_last: torch.Tensor, sin_last: torch.Tensor,
