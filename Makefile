@@ -43,14 +43,18 @@ sumo-networks:  # rebuild sumo_scenarios/*.net.xml (committed; only needed after
 EVAL_TRACKS ?=
 EVAL_WORKERS ?= 2
 EVAL = $(PY) -m larl.evaluate --workers $(EVAL_WORKERS) $(if $(EVAL_TRACKS),--tracks $(EVAL_TRACKS),)
-DECIDERS = larl keep rule
+# LA-RL's protocol runs use the compiled frozen layers (int8 weights: ~2x faster decisions, bench-policy)
+EVAL_LARL = $(EVAL) --decider larl --compile
+RULE_DECIDERS = keep rule
 
 eval-sumo:  # every decider on the SUMO versions of the paper's scenarios, then the tables
-	for d in $(DECIDERS); do $(EVAL) --sim sumo --decider $$d --protocol all || exit 1; done
+	$(EVAL_LARL) --sim sumo --protocol all
+	for d in $(RULE_DECIDERS); do $(EVAL) --sim sumo --decider $$d --protocol all || exit 1; done
 	$(PY) -m larl.report
 
 eval-highway:
-	for d in $(DECIDERS); do $(EVAL) --sim highway --decider $$d --protocol all || exit 1; done
+	$(EVAL_LARL) --sim highway --protocol all
+	for d in $(RULE_DECIDERS); do $(EVAL) --sim highway --decider $$d --protocol all || exit 1; done
 	$(PY) -m larl.report
 
 eval-cross: eval-sumo eval-highway  # the same tracks in both simulators; report has the cross table
@@ -58,8 +62,8 @@ eval-cross: eval-sumo eval-highway  # the same tracks in both simulators; report
 SIMPLE_REWARD_CHECKPOINT = eval/checkpoints/larl-simple-reward-lane-4-density-2.0/checkpoints/last.pt
 
 eval-ablation:  # LA-RL with the less-slack planner, and trained with the simple reward, on the challenging scenarios
-	for s in highway sumo; do $(EVAL) --sim $$s --decider larl --planner less-slack --protocol challenging || exit 1; done
-	for s in highway sumo; do $(EVAL) --sim $$s --decider larl --checkpoint $(SIMPLE_REWARD_CHECKPOINT) \
+	for s in highway sumo; do $(EVAL_LARL) --sim $$s --planner less-slack --protocol challenging || exit 1; done
+	for s in highway sumo; do $(EVAL_LARL) --sim $$s --checkpoint $(SIMPLE_REWARD_CHECKPOINT) \
 		--protocol challenging || exit 1; done
 	$(PY) -m larl.report
 

@@ -72,14 +72,18 @@ def load_tracks(runs: Path = RUNS, shortened: bool = False) -> pd.DataFrame:
 
     Runs with a ``--duration`` override are not the paper's protocol and are skipped unless
     ``shortened``."""
-    rows = []
+    rows, source = [], {}
     for config_file in sorted(Path(runs).glob("*/config.json")):
         config, tracks = read_run(config_file.parent)
         if config.get("duration") is not None and not shortened:
             continue
         for t in tracks:
-            rows.append({"sim": config["sim"], "method": method_label(config), "scenario": t["scenario"],
-                         "index": t["index"], **t["metrics"]})
+            key = config["sim"], method_label(config), t["scenario"], t["index"]
+            if key in source:  # two configurations of one method (say eager and --compile): never mixed
+                raise ValueError(f"track {key[3]} of {key[2]} for {key[1]} in {key[0]} is in two runs: "
+                                 f"{source[key].name} and {config_file.parent.name}; remove one")
+            source[key] = config_file.parent
+            rows.append({"sim": key[0], "method": key[1], "scenario": key[2], "index": key[3], **t["metrics"]})
     return pd.DataFrame(rows)
 
 

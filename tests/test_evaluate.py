@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gzip
 import json
+import shutil
 import signal
 import subprocess
 import sys
@@ -118,6 +119,9 @@ def test_video_and_report(tmp_path):
     assert any("quoted, not reproduced" in line for line in lines)
     with pytest.raises(SystemExit, match="no evaluation runs"):
         build(tmp_path / "empty", tmp_path / "r2", readme=None)
+    shutil.copytree(runs / "sumo__keep", runs / "sumo__keep__again")  # the same tracks of one method twice
+    with pytest.raises(ValueError, match="in two runs: sumo__keep and sumo__keep__again"):
+        build(runs, tmp_path / "r3", readme=None, shortened=True)
 
 
 def test_compiled_runs_never_share_a_directory_with_eager_ones():
