@@ -389,8 +389,8 @@ def main() -> None:
         f"Default path: **{default:.1f} ms** per decision, **{baseline / default:.1f}x** faster than the plain "
         f"fp32 forward (target ≤ 30 ms and ≥ 10x: {verdict(default)}). With `--compile` ({compiled_line}): "
         f"**{compiled:.1f} ms**, **{baseline / compiled:.1f}x** ({verdict(compiled)}), after compiling for "
-        f"{compile_s['compile_backbone']:.0f} s in this process (one graph for any batch: the first batch-8 call "
-        f"took {compile_s['first batch-8 call']:.1f} s). Compiled with its frozen weights as bf16: "
+        f"{compile_s['compile_backbone']:.0f} s in this process (two graphs, one sample and several: the first "
+        f"batch-8 call took {compile_s['first batch-8 call']:.1f} s). Compiled with its frozen weights as bf16: "
         f"{others['bf16']:.1f} ms "
         f"({others['bf16'] / compiled:.2f}x the time of int8); as int4 ({weights_lines['int4']}): "
         f"{others['int4']:.1f} ms ({others['int4'] / compiled:.2f}x).",
