@@ -15,7 +15,8 @@ simulator, decider, planner variant and the checkpoint's training reward); for e
   numbers (hatched, "quoted");
 - ``fig_success_steps_<sim>.png``: success steps per method and scenario (box plot);
 - ``cross_sim``: success rate per scenario and method in highway-env and SUMO, the difference,
-  and each rate's 95 % CI (paired: the same seeds, the same initial traffic).
+  and each rate's 95 % CI, over the tracks run in both (paired: the same seeds, the same initial
+  traffic).
 
 Markdown, CSV and LaTeX go to ``eval/results/report/``; the README's report block is rewritten.
 Success-rate intervals are Wilson score intervals (:func:`larl.stats.wilson_interval`).
@@ -170,14 +171,18 @@ def figures(agg: pd.DataFrame, tracks: pd.DataFrame, sim: str, out: Path) -> lis
     return [bars, boxes]
 
 
-def cross_sim_table(agg: pd.DataFrame) -> pd.DataFrame:
+def cross_sim_table(tracks: pd.DataFrame) -> pd.DataFrame:
+    """Success rates of each method and scenario in both simulators over the tracks run in both
+    (paired: the same seeds, the same initial traffic), so a run holding more tracks in one
+    simulator does not compare different seeds."""
     rows = []
-    for (method, scenario), g in agg.groupby(["method", "scenario"], sort=False):
-        by = {r.sim: r for r in g.itertuples()}
-        if not {"highway", "sumo"} <= set(by):
+    for (method, scenario), g in tracks.groupby(["method", "scenario"], sort=False):
+        common = set(g.loc[g["sim"] == "highway", "index"]) & set(g.loc[g["sim"] == "sumo", "index"])
+        if not common:
             continue
+        by = {r.sim: r for r in summarise_tracks(g[g["index"].isin(common)], ["sim"]).itertuples()}
         hw, su = by["highway"], by["sumo"]
-        rows.append({"Scenario": scenario, "Method": method, "Tracks": f"{hw.tracks} / {su.tracks}",
+        rows.append({"Scenario": scenario, "Method": method, "Paired tracks": len(common),
                      "S.R. highway-env [%] [95% CI]": _sr(hw), "S.R. SUMO [%] [95% CI]": _sr(su),
                      "SUMO − highway-env [pp]": f"{su.success_rate - hw.success_rate:+.1f}",
                      "Avg. Vel highway / SUMO [m/s]": f"{hw.avg_velocity:.1f} / {su.avg_velocity:.1f}"})
@@ -193,7 +198,7 @@ def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, s
     out.mkdir(parents=True, exist_ok=True)
     lines = ["Command: `make report` (`python -m larl.report`), from the runs in `eval/results/runs/` "
              "(each made by the `python -m larl.evaluate` command in its `summary.md`).", ""]
-    cross = cross_sim_table(agg)
+    cross = cross_sim_table(tracks)
     if not cross.empty:
         lines += write_table("cross_sim", cross, "Cross-simulator success rates (same seeds, same initial traffic)",
                              out) + [""]

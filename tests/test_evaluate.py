@@ -107,15 +107,15 @@ def test_video_and_report(tmp_path):
     assert [p.suffix for p in paths] == [".gif", ".png"] and all(p.stat().st_size > 10_000 for p in paths)
 
     runs = tmp_path / "runs"
-    for sim in ("sumo", "highway"):
-        main(["--sim", sim, "--decider", "keep", "--scenario", "lane-3-density-1.0", "--tracks", "2",
+    for sim, n in (("sumo", "3"), ("highway", "2")):
+        main(["--sim", sim, "--decider", "keep", "--scenario", "lane-3-density-1.0", "--tracks", n,
               "--duration", "4", "--out", str(runs / f"{sim}__keep")])
     lines = build(runs, tmp_path / "report", readme=None, shortened=True)
     report = tmp_path / "report"
     for name in ("cross_sim", "table2_sumo", "table2_highway", "table4_lane_change_sumo"):
         assert {p.suffix for p in report.glob(f"{name}.*")} == {".md", ".csv", ".tex"}
     assert (report / "fig_success_rate_highway.png").is_file() and (report / "fig_success_steps_sumo.png").is_file()
-    assert any("Lane keep + MPC | 2 / 2" in line for line in lines)  # the paired cross-simulator row
+    assert any("Lane keep + MPC | 2 |" in line for line in lines)  # cross-simulator: the 2 tracks run in both
     assert any("quoted, not reproduced" in line for line in lines)
     with pytest.raises(SystemExit, match="no evaluation runs"):
         build(tmp_path / "empty", tmp_path / "r2", readme=None)
