@@ -146,10 +146,10 @@ class Backbone(nn.Module):
         backbone was built from; :data:`larl.policy.llama.QUANTIZED`): int8 (:mod:`larl.policy.int8`,
         half the bytes to stream), or int4 where a matrix lies on a 4-bit grid — all of the bundled
         SmolLM2's, its GGUF is Q4_1 — (:mod:`larl.policy.int4`, a quarter); without ``bits``, or off
-        the grid, they stay bf16. Each becomes an AMX GEMM. Two graphs, one sample and several (the GEMMs on one packed
-        sequence, attention per sample), each dynamic in the token counts, compiled here; they cost
-        minutes of compilation in a new process (~1.5 min once TorchInductor's on-disk cache holds
-        them), so they pay off in long runs only.
+        the grid, they stay bf16. Each becomes an AMX GEMM. Two graphs, one sample and several
+        (the GEMMs on one packed sequence, attention per sample), each dynamic in the token counts,
+        compiled here; they cost minutes of compilation in a new process (~1.5 min once
+        TorchInductor's on-disk cache holds them), so they pay off in long runs only.
 
         Returns the largest weight error (|de-quantized − fp32|) of each matrix held as codes."""
         import torch._inductor.config as inductor_config
