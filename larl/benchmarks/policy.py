@@ -322,7 +322,7 @@ def main() -> None:
     compile_s = {"compile_backbone": time.perf_counter() - begin}
     weights_lines = {weights: policies[weights].compile_backbone(weights) for weights in COMPILED_WEIGHTS}
     tracks = record_tracks(env, 8, 8)
-    for batch in (1, 8):  # warm-up (and a check that no batch compiles another graph)
+    for batch in (1, 8):  # warm-up; the first batch-8 call's time (reported) shows it compiled no new graph
         begin = time.perf_counter()
         fresh(policies["compiled"])(tracks[:batch])
         compile_s[f"first batch-{batch} call"] = time.perf_counter() - begin
