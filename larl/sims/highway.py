@@ -8,6 +8,10 @@ heading toward +y), so the border conversion is only the velocity: highway-env r
 The ego uses highway-env's ``ContinuousAction`` with its ranges set to the planner's physical
 limits; a ``Control`` is mapped to [-1, 1] by the exact inverse of highway-env's ``lmap``, so the
 acceleration [m/s²] and steering [rad] reach the vehicle unchanged (tests check to 1e-12).
+
+Each episode's road is a ``VectorisedRoad`` (``larl/sims/highway_road.py``): highway-env's own
+dynamics, bit for bit, with its neighbour search and collision checks vectorised
+(``vectorised_road=False`` keeps the stock ``Road``; ``make bench-sims`` compares the two).
 """
 
 from __future__ import annotations
@@ -29,7 +33,8 @@ def _normalise(value: float, low: float, high: float) -> float:
 class HighwaySimulator:
     """One highway-env episode at a time; see the module docstring for conventions."""
 
-    def __init__(self, scenario: ScenarioConfig, control_limits: tuple[float, float, float]) -> None:
+    def __init__(self, scenario: ScenarioConfig, control_limits: tuple[float, float, float],
+                 vectorised_road: bool = True) -> None:
         from highway_env.envs.highway_env import HighwayEnv
         from highway_env.road.lane import StraightLane
 
@@ -37,6 +42,7 @@ class HighwaySimulator:
             raise ValueError(f"highway-env lanes are {StraightLane.DEFAULT_WIDTH} m wide; "
                              f"scenario asks for {scenario.lane_width} m")
         self.scenario = scenario
+        self.vectorised_road = vectorised_road
         self.limits = ControlLimits.from_limits(control_limits)
         self.env = HighwayEnv(config={
             "lanes_count": scenario.lanes,
@@ -57,6 +63,10 @@ class HighwaySimulator:
     def reset(self, seed: int | None = None) -> TrafficState:
         self.env.reset(seed=self.scenario.seed if seed is None else seed)
         road = self.env.unwrapped.road
+        if self.vectorised_road:
+            from larl.sims.highway_road import VectorisedRoad
+
+            road.__class__ = VectorisedRoad  # a stateless subclass: same road, faster methods
         self._ids = {id(v): i for i, v in enumerate(road.vehicles)}
         return self.state()
 
