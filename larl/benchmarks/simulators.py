@@ -3,7 +3,9 @@
 The same scenario (``lane-4-density-2.0``, 50 background vehicles) and the same seeds (so the
 same initial traffic) in both backends, driven by the MPC-DCBF planner with "lane keep"; the
 simulator's share of each env step (``env.last_timing["simulator"]``: 0.2 s of traffic, 3
-highway-env frames or 4 SUMO steps) and the whole env step, medians over all steps, in one run.
+highway-env frames or 4 SUMO steps) and the whole env step, medians over all steps, in one run;
+highway-env both with larl's ``VectorisedRoad`` (the default; the same dynamics bit for bit) and
+with its stock ``Road``.
 
 Writes ``eval/results/bench_sims.{md,json}`` and the README block.
 """
@@ -21,8 +23,13 @@ from larl.env import LARLEnv
 SCENARIO = "lane-4-density-2.0"
 
 
+STOCK = "highway (stock Road)"
+
+
 def step_times(simulator: str, seeds: list[int]) -> dict[str, list[float]]:
-    env = LARLEnv(SCENARIO, simulator=simulator)
+    env = LARLEnv(SCENARIO, simulator="highway" if simulator == STOCK else simulator)
+    if simulator == STOCK:
+        env.sim.vectorised_road = False  # read at every reset
     times: dict[str, list[float]] = {"simulator": [], "planner": []}
     try:
         for seed in tqdm(seeds, desc=simulator):
@@ -43,8 +50,9 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=3, help="30-s episodes per simulator")
     args = parser.parse_args()
     seeds = list(range(args.episodes))
-    results = {sim: {part: summary_ms(t) for part, t in step_times(sim, seeds).items()} for sim in ("highway", "sumo")}
-    hw, sumo = results["highway"]["simulator"], results["sumo"]["simulator"]
+    simulators = ("highway", STOCK, "sumo")
+    results = {sim: {part: summary_ms(t) for part, t in step_times(sim, seeds).items()} for sim in simulators}
+    hw, stock, sumo = (results[sim]["simulator"] for sim in simulators)
     lines = [
         "# Simulator benchmark (`make bench-sims`)",
         "",
@@ -59,6 +67,9 @@ def main() -> None:
         "",
         f"SUMO (libsumo) steps the same traffic **{hw['median_ms'] / sumo['median_ms']:.0f}x** faster than highway-env "
         f"({sumo['median_ms']:.2f} ms vs {hw['median_ms']:.1f} ms per control step, medians).",
+        f"larl's vectorised highway-env road steps **{stock['median_ms'] / hw['median_ms']:.1f}x** faster than "
+        f"highway-env's stock `Road` ({hw['median_ms']:.1f} ms vs {stock['median_ms']:.1f} ms), with identical "
+        "dynamics (`tests/test_highway_road.py`).",
     ]
     write_report("bench_sims", lines, {"machine": machine(), "scenario": SCENARIO, "seeds": seeds, "results": results})
 
