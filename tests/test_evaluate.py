@@ -126,7 +126,8 @@ def test_video_and_report(tmp_path):
 
 def test_compiled_runs_never_share_a_directory_with_eager_ones():
     """Compiled kernels round differently from eager bf16, so ``--compile`` is part of the run's
-    configuration (its own hash and directory); the eager configuration's hash is unchanged by it."""
+    configuration (its own hash and directory); the eager configuration's hash is unchanged by it,
+    and the committed compiled runs still resume."""
     from larl.evaluate import RunSpec, default_out, run_config
 
     checkpoint = load_checkpoint(DEFAULT_CHECKPOINT)
@@ -135,8 +136,8 @@ def test_compiled_runs_never_share_a_directory_with_eager_ones():
     assert run_config(eager, checkpoint)["hash"] != run_config(compiled, checkpoint)["hash"]
     assert "compiled_backbone" not in run_config(eager, checkpoint)
     assert default_out(compiled, "challenging", None).name == "highway__larl__challenging__compiled"
-    committed = json.loads((default_out(eager, None, None) / "config.json").read_text())
-    assert committed["hash"] == run_config(eager, checkpoint)["hash"]  # committed runs still resume
+    committed = json.loads((default_out(compiled, None, None) / "config.json").read_text())
+    assert committed["hash"] == run_config(compiled, checkpoint)["hash"]
 
 
 def test_another_checkpoint_gets_its_own_run_directory():
