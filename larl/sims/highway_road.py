@@ -23,15 +23,15 @@ EPS = 1e-6  # pre-filter margin [m]; numpy's and highway-env's arithmetic differ
 class VectorisedRoad(Road):
     """A drop-in ``Road`` (same state, same results) for highway-env's straight multi-lane roads."""
 
-    _decisions: dict | None = None  # per-lane projections, only during ``act`` (positions fixed)
+    _projections: dict | None = None  # lane index → ``_projection``, only during ``act`` (positions fixed)
 
     def act(self) -> None:
         """Every vehicle decides; positions do not move meanwhile, so lane projections are shared."""
-        self._decisions = {}
+        self._projections = {}
         try:
             super().act()
         finally:
-            self._decisions = None
+            self._projections = None
 
     def _vehicle_positions(self) -> np.ndarray:
         return np.array([v.position for v in self.vehicles], dtype=float).reshape(-1, 2)
@@ -42,7 +42,7 @@ class VectorisedRoad(Road):
     def _projection(self, lane_index, lane: StraightLane) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every vehicle's longitudinal coordinate s [m] on ``lane``, and whether it may be / surely
         is on it by highway-env's ``on_lane(margin=1)``."""
-        cache = self._decisions
+        cache = self._projections
         if cache is not None and lane_index in cache:
             return cache[lane_index]
         delta = self._vehicle_positions() - lane.start
