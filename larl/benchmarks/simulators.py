@@ -21,9 +21,7 @@ from larl.config import ACTION_KEEP
 from larl.env import LARLEnv
 
 SCENARIO = "lane-4-density-2.0"
-
-
-STOCK = "highway (stock Road)"
+STOCK = "highway (stock Road)"  # highway-env with its own Road instead of larl's VectorisedRoad
 
 
 def step_times(simulator: str, seeds: list[int]) -> dict[str, list[float]]:

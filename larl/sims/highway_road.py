@@ -78,7 +78,8 @@ class VectorisedRoad(Road):
     def step(self, dt: float) -> None:
         """Move every vehicle, then check collisions — only for pairs within reach of each other."""
         if self._stock():
-            return super().step(dt)
+            super().step(dt)
+            return
         for vehicle in self.vehicles:
             vehicle.step(dt)
         vehicles = self.vehicles
@@ -93,7 +94,6 @@ class VectorisedRoad(Road):
         first, second = np.nonzero(np.triu(distance <= reach + EPS, k=1))  # row-major: stock order
         for i, j in zip(first, second, strict=True):
             vehicles[i].handle_collisions(vehicles[j], dt)
-        return None
 
 
 def _scan(lane: StraightLane, s: float, candidates: list):
