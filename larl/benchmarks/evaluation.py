@@ -12,7 +12,9 @@ less what planner and wrapper take in the constant-action run), against the leas
 frozen layers' matrix products of a decision can take on this machine — the new (not reused)
 suffix tokens the batched ``--compile`` run computed per decision, 2 FLOP per weight each, at
 the best bf16 matmul rate measured here in the same run (oneDNN, pre-packed weights, the
-frozen layers' own matrices) for the run's real rows per call and for large batches.
+frozen layers' own matrices) for the run's real rows per call and for large batches; and the
+frozen pass on synthetic suffixes that change only in their last few tokens (``NEW_TOKENS``: what a
+scenario text that changes less would cost).
 
 Writes ``eval/results/bench_eval.{md,json}`` and the README block.
 """
@@ -76,8 +78,9 @@ def matmul_rate(backbone: Backbone, rows: int, repeats: int = 15) -> float:
 
 
 def timed_run(decider: str, tracks: list[Track], batch: int, duration: float,
-              compile: bool = False) -> dict[str, float]:
-    """Drive ``tracks`` in groups of ``batch``; wall, simulator and planner seconds, decisions."""
+              compile: bool = False) -> dict:
+    """Drive ``tracks`` in groups of ``batch``; wall, simulator and planner seconds, decisions, the
+    frozen layers' new tokens and calls (and, compiled, the backbone, for :func:`requirement`)."""
     spec = RunSpec(sim="highway", decider=decider, checkpoint=str(DEFAULT_CHECKPOINT) if decider == "larl" else None,
                    planner="slack", duration=duration, compile=compile)
     driver = Driver(spec)
