@@ -30,7 +30,7 @@ import torch
 from larl.benchmarks.common import cpu_ticks, machine, steal_share, write_report
 from larl.evaluate import DEFAULT_CHECKPOINT, Driver, RunSpec, Track
 from larl.policy.backbone import Backbone
-from larl.policy.llama import MATRICES
+from larl.policy.llama import MATRICES, pack_weight, packed_linear
 from larl.protocols import all_seeds
 
 SCENARIO = "lane-4-density-2.0"
@@ -63,11 +63,11 @@ def matmul_rate(backbone: Backbone, rows: int, repeats: int = 15) -> float:
     block = backbone.frozen[0]
     weights = [getattr(block, name).detach().to(torch.bfloat16) for name in MATRICES]
     inputs = [torch.randn(rows, w.shape[1], dtype=torch.bfloat16) for w in weights]
-    packed = [torch.ops.mkldnn._reorder_linear_weight(w, rows) for w in weights]
+    packed = [pack_weight(w, rows) for w in weights]
 
     def layer() -> None:
         for x, w in zip(inputs, packed, strict=True):
-            torch.ops.mkldnn._linear_pointwise(x, w, None, "none", [], "")
+            packed_linear(x, w)
     layer()
     seconds = []
     for _ in range(repeats):

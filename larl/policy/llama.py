@@ -52,6 +52,16 @@ def apply_rotary(x: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor) -> torch
     return x * cos + rotated * sin
 
 
+def pack_weight(weight: torch.Tensor, batch_hint: int) -> torch.Tensor:
+    """A weight matrix (N, K) in oneDNN's pre-packed layout, for matmuls of about ``batch_hint`` rows."""
+    return torch.ops.mkldnn._reorder_linear_weight(weight.detach(), batch_hint)
+
+
+def packed_linear(x: torch.Tensor, packed: torch.Tensor) -> torch.Tensor:
+    """``x`` (…, K) times the transpose of a :func:`pack_weight` matrix: (…, N)."""
+    return torch.ops.mkldnn._linear_pointwise(x, packed, None, "none", [], "")
+
+
 class LlamaBlock(nn.Module):
     """One decoder layer, its weights copied from a Hugging Face checkpoint's tensors
     (``weights`` by name, ``prefix`` = ``"model.layers.<i>."``)."""
@@ -73,8 +83,7 @@ class LlamaBlock(nn.Module):
         matmuls ~1.3-1.7x faster on CPUs with AMX; returns False where oneDNN is unavailable."""
         if not (torch.backends.mkldnn.is_available() and self.qkv.device.type == "cpu"):
             return False
-        self._packed = {name: torch.ops.mkldnn._reorder_linear_weight(getattr(self, name).detach(), batch_hint)
-                        for name in MATRICES}
+        self._packed = {name: pack_weight(getattr(self, name), batch_hint) for name in MATRICES}
         return True
 
     def unpack(self) -> None:
@@ -103,7 +112,7 @@ class LlamaBlock(nn.Module):
             return linear(x, getattr(self, f"{name}_q"), getattr(self, f"{name}_q_scales"))
         packed = self._packed.get(name)
         if packed is not None:
-            return torch.ops.mkldnn._linear_pointwise(x, packed, None, "none", [], "")
+            return packed_linear(x, packed)
         return F.linear(x, getattr(self, name))
 
     @property
