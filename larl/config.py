@@ -14,6 +14,22 @@ from dataclasses import dataclass, field, replace
 VEHICLE_LENGTH = 5.0  # [m]  also the paper's L (Table I)
 VEHICLE_WIDTH = 2.0  # [m]
 LANE_WIDTH = 4.0  # [m]  highway-env's StraightLane.DEFAULT_WIDTH
+# [choice] a lane change is complete when the ego's centre is within this of the target lane's
+# centre [m]; farther, a change is under way (TrafficState.changing)
+LANE_REACHED_TOL = 0.3
+
+# --- the ego's braking authority (the planner and both simulators use these) -------------------
+# A passenger car with ABS on dry asphalt stops at 8-9 m/s² (Greibe, "Braking distance, friction
+# and behaviour", Trafitec 2007: ~9 m/s² measured on modern cars); UN Regulation No. 13-H requires
+# a mean fully developed deceleration of at least 6.43 m/s² from a service brake. 8 m/s² (0.82 g)
+# is a modern car on a dry road, with a margin below the measured best.
+EGO_MAX_DECELERATION = 8.0  # [m/s²]
+EGO_MAX_ACCELERATION = 3.0  # [m/s²] highway-env's IDM comfort acceleration, also the ego's a_max
+# Hydraulic brakes with brake assist build up full deceleration in ~0.2 s (Bosch Automotive
+# Handbook's brake response and build-up times sum to 0.2-0.3 s); a rate that lets the command
+# swing over the whole input range [a_min, a_max] within one 0.2-s control step (55 m/s³) never
+# binds before the brakes themselves do.
+EGO_BRAKE_BUILDUP_RATE = (EGO_MAX_ACCELERATION + EGO_MAX_DECELERATION) / 0.2  # [m/s³]
 
 # --- the three lateral actions (Section IV-B) -------------------------------------------------
 ACTION_LEFT, ACTION_KEEP, ACTION_RIGHT = 0, 1, 2
@@ -211,24 +227,37 @@ class PlannerConfig:
     # ego collision-free behind a leader braking at 6 or 8 m/s² from 25 m/s with 30-50 m gaps
     # (0.6 s collided); tests/test_planner.py checks the 8 m/s² case.
     alpha: float = 1.0  # [s]
-    # [choice] r_lon: centre-to-centre standstill distance = vehicle length 5 m + 2 m margin.
-    r_lon: float = 7.0  # [m]
-    # [choice] r_lat: centre-to-centre lateral clearance = vehicle width 2 m + 0.5 m margin,
-    # which still lets the ego sit centred next to a vehicle in the adjacent lane (4 m apart).
-    r_lat: float = 2.5  # [m]
-    # [choice] r_roi: two 5-m vehicles overlap longitudinally below 5 m; 5 m more covers one
-    # control step at 25 m/s closing speed, so the lateral barrier switches on before overlap.
-    r_roi: float = 10.0  # [m]
+    # Barrier geometry from the bodies (Section IV-C's r_lon, r_lat, r_roi as margins beyond them):
+    # h_lon = σ(x_i − x) − (l_i + l_e)/2 − α v − r_lon   (bumper to bumper, both actual lengths)
+    # h_lat = σ(y − y_i) − (w_i + w_e)/2 − r_lat − |vy_i − vy_e|·Δt   (both widths; the last term
+    #         covers the relative lateral motion of one control step, between two samples)
+    # ROI:    |x − x_i| ≤ (l_i + l_e)/2 + r_roi   (longitudinal body overlap, plus a margin)
+    # [choice] r_lon: bumper-to-bumper standstill gap, 2 m (SUMO's default minGap 2.5 m; a stopped
+    # car leaves ~2 m to the one ahead).
+    r_lon: float = 2.0  # [m]
+    # [choice] r_lat: lateral body clearance, 0.3 m: two 2-m cars centred in adjacent 4-m lanes keep
+    # 2 m apart, so the ego can still drive next to a vehicle (with the motion term at |Δvy| ≤ 8.5 m/s).
+    r_lat: float = 0.3  # [m]
+    # [choice] r_roi: the lateral barrier switches on 5 m before the bodies overlap longitudinally,
+    # one control step at 25 m/s closing speed.
+    r_roi: float = 5.0  # [m]
+    # [choice] cut-in anticipation: a vehicle whose body, moving at its current lateral velocity,
+    # would enter a lane within this time [s] already counts as that lane's leader for the
+    # longitudinal barrier (a changing vehicle counts in both lanes it straddles).
+    cut_in_horizon: float = 1.0  # [s]
     v_min: float = 0.0  # speed limits [m/s]
     v_max: float = 30.0
     v_ref: float = 30.0  # reference speed [m/s]: the highway's speed limit
     # [choice] yaw limit (part of X): 0.1 rad ≈ 3 m/s lateral speed at 30 m/s, a brisk but
     # ordinary lane change; widened per solve to |ψ_0| when the ego already exceeds it.
     yaw_max: float = 0.1  # [rad]
-    a_min: float = -6.0  # input limits [m/s²]; highway-env's IDM brakes at up to 6 m/s²
-    a_max: float = 3.0
+    a_min: float = -EGO_MAX_DECELERATION  # input limits [m/s²]
+    a_max: float = EGO_MAX_ACCELERATION
     steer_max: float = 0.05  # [rad]; v²δ/L ≈ 6 m/s² of lateral acceleration at 25 m/s
-    jerk_max: float = 10.0  # input-rate limits: |Δa| ≤ jerk_max·Δt [m/s³]
+    # input-rate limit |Δa| ≤ jerk_max·Δt [m/s³]: EGO_BRAKE_BUILDUP_RATE, so that no hard bound keeps
+    # the ego from full braking within one control step from any state (a_max to a_min in one Δt);
+    # comfort is the cost's job (P on Δu).
+    jerk_max: float = EGO_BRAKE_BUILDUP_RATE
     steer_rate_max: float = 0.25  # |Δδ| ≤ steer_rate_max·Δt [rad/s]: full lock to centre in 0.2 s
     # [choice] obstacle prediction: constant acceleration estimated from the last two speeds,
     # clipped to what cars do; constant velocity alone reacts ~1 s late to a braking leader.
@@ -236,9 +265,12 @@ class PlannerConfig:
     obstacle_accel_max: float = 4.0  # [m/s²]
     n_leaders: int = 2  # longitudinal barrier slots: ego-lane and target-lane leader
     n_lateral: int = 4  # lateral barrier slots: nearest vehicles in adjacent lanes
-    lane_reached_tol: float = 0.3  # [m] a lane change ends when |y − y_target| is below this
+    lane_reached_tol: float = LANE_REACHED_TOL  # [m] a lane change ends when |y − y_target| is below this
+    # [choice] the planner aborts a lane change (returns to the origin lane) when continuing needs
+    # more longitudinal slack than this [m] and a plan back to the origin lane needs less.
+    abort_slack_tol: float = 0.05  # [m]
     # Fallback when the QP fails: brake in lane with a lateral PD law toward the lane centre.
-    fallback_accel: float = -6.0  # [m/s²]
+    fallback_accel: float = -EGO_MAX_DECELERATION  # [m/s²]
     fallback_kp: float = 0.02  # [rad/m] steering per metre of lateral error
     fallback_kd: float = 0.3  # [rad/rad] steering per radian of heading error
     # [choice] DAQP (dense active set; exact, history-independent) solves the condensed QP fastest

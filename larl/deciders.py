@@ -7,7 +7,9 @@ Registered by name (:data:`DECIDERS`, :func:`make_decider`):
 - ``rule``: a gap-acceptance overtaking rule — when the leader in the ego's lane is within
   ``RULE_LOOKAHEAD`` and slower than the ego, change to the adjacent lane (left first) whose
   leader is farther than ``RULE_FRONT_GAP`` and whose follower is farther behind than
-  ``RULE_REAR_GAP``; otherwise keep. A rule baseline in the spirit of the paper's FSM systems.
+  ``RULE_REAR_GAP``; otherwise keep. Lanes are occupied by bodies, not centres: a vehicle
+  straddling two lanes (changing) occupies both. A rule baseline in the spirit of the paper's FSM
+  systems.
 """
 
 from __future__ import annotations
@@ -51,15 +53,16 @@ class RuleDecider:
     def action(state: TrafficState) -> int:
         ego = state.ego
         lane = state.lane_of(ego.y)
-        if state.target_lane != lane:
-            return ACTION_KEEP  # a change is under way
-        leader = state.leader(lane)
+        if state.changing:
+            return ACTION_KEEP  # a change is under way: lane keep continues it
+        leader = state.leader(lane, occupancy=True)
         if leader is None or longitudinal_gap_ttc(ego, leader)[0] > RULE_LOOKAHEAD or leader.vx >= ego.vx:
             return ACTION_KEEP
         for action, target in ((ACTION_LEFT, lane - 1), (ACTION_RIGHT, lane + 1)):
             if not 0 <= target < state.lanes:
                 continue
-            ahead, behind = state.leader(target), state.follower(target)
+            # a vehicle occupies every lane its body overlaps (a changing one, two)
+            ahead, behind = state.leader(target, occupancy=True), state.follower(target, occupancy=True)
             if (ahead is None or ahead.x - ego.x > RULE_FRONT_GAP) and \
                     (behind is None or ego.x - behind.x > RULE_REAR_GAP):
                 return action

@@ -3,8 +3,11 @@
 ``gymnasium.make("larl/LARL-v0", scenario="lane-4-density-2.0", simulator="highway")``.
 Actions: ``Discrete(3)`` = 0 left change, 1 lane keep, 2 right change. Observation: the float64
 array encoding of the ``TrafficState`` (:func:`larl.state.encode`). Each step returns in
-``info`` what the metrics need (see :meth:`LARLEnv.step`); wall-clock timings of the last
-step (planner, QP solve, simulator) are in ``env.last_timing``.
+``info`` what the metrics need (see :meth:`LARLEnv.step`), including the neighbours that matter
+and, at a collision, the partner's relative geometry (:mod:`larl.step_log`); wall-clock timings of
+the last step (planner, QP solve, simulator) are in ``env.last_timing``. Lane changes follow
+:mod:`larl.planner.reference` (lane keep continues a change, the opposite action aborts it, and
+the planner aborts it when the target lane is blocked).
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from larl.planner.reference import ReferenceTracker
 from larl.reward import larl_components, larl_reward, longitudinal_gap_ttc, n_env, simple_components, simple_reward
 from larl.sims import make_simulator
 from larl.state import TrafficState, encode, observation_size
+from larl.step_log import collision_geometry, neighbours
 
 
 def spaces(max_vehicles: int = ObservationConfig.max_vehicles) -> tuple[gym.spaces.Box, gym.spaces.Discrete]:
@@ -78,6 +82,8 @@ class LARLEnv(gym.Env):
         ref = self.tracker.update(action, prev)
         start = time.perf_counter()
         plan = self.planner.plan(prev, ref)
+        if plan.diagnostics.aborted:  # the target lane is blocked: back to the origin lane
+            ref = self.tracker.abort(prev, illegal=ref.illegal, aborted_change=True)
         planned = time.perf_counter()
         result = self.sim.step(plan.control)
         self.last_timing = {"planner": planned - start, "simulator": time.perf_counter() - planned,
@@ -105,7 +111,12 @@ class LARLEnv(gym.Env):
             "leader_gap": gap, "ttc": ttc, "slack_lon": diag.slack_lon, "slack_lat": diag.slack_lat,
             "planner_status": diag.status, "unsolvable": not diag.solved,
             "illegal_action": ref.illegal, "started_change": ref.started_change,
+            "aborted_change": ref.aborted_change, "planner_aborted": plan.diagnostics.aborted,
+            "changing": self.state.changing,
+            "min_other_speed": min((v.speed for v in self.state.others), default=None),
             "collision": result.collision, "offroad": result.offroad,
+            "neighbours": neighbours(self.state),
+            "collision_with": collision_geometry(self.state, result.collision_partner) if result.collision else None,
             "control_clipped": bool(result.info.get("control_clipped", False)),
             "rewards": rewards, "plan": diag.trajectory,
         }

@@ -32,13 +32,14 @@ from tqdm import tqdm
 
 from larl.config import COMPILED_WEIGHTS, SIMULATORS, SumoConfig, get_planner_config, get_scenario
 from larl.deciders import DECIDERS, make_decider
-from larl.metrics import step_record, summarise_tracks, track_metrics
+from larl.metrics import METRICS_VERSION, step_record, summarise_tracks, track_metrics
+from larl.oracle import spawn_survivable
 from larl.protocols import all_seeds, default_tracks, get_protocol, protocol_names
+from larl.taxonomy import classify
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_CHECKPOINT = ROOT / "eval" / "checkpoints" / "larl-lane-4-density-2.0" / "checkpoints" / "last.pt"
 RUNS = ROOT / "eval" / "results" / "runs"
-METRICS_VERSION = 1  # bump when larl.metrics changes meaning: old run directories are then refused
 
 
 @dataclass(frozen=True)
@@ -58,6 +59,7 @@ class RunSpec:
     planner: str
     duration: float | None  # [s] override of the scenarios' durations (None: the paper's)
     compile: bool = False  # LA-RL: frozen layers compiled by TorchInductor (larl.policy.backbone)
+    offroad_fails: bool = True  # the ego's centre leaving the road fails a track
 
     def env(self, scenario: str):
         from larl.env import LARLEnv
@@ -79,7 +81,7 @@ def run_config(spec: RunSpec, checkpoint: dict | None = None) -> dict:
         digest = hashlib.sha256(Path(spec.checkpoint).read_bytes()).hexdigest()[:16]
     config = {"sim": spec.sim, "decider": spec.decider, "planner_variant": spec.planner,
               "planner": dataclasses.asdict(get_planner_config(spec.planner)),
-              "duration": spec.duration, "metrics_version": METRICS_VERSION,
+              "duration": spec.duration, "metrics_version": METRICS_VERSION, "offroad_fails": spec.offroad_fails,
               "checkpoint_sha256": digest, "checkpoint_training": training,
               "sumo": dataclasses.asdict(SumoConfig()) if spec.sim == "sumo" else None}
     if spec.compile:  # the compiled kernels (and their weights) round differently from eager bf16: never mixed
@@ -168,9 +170,10 @@ class Driver:
                                         compile=self.spec.compile)
         active = []
         for track, env in zip(tracks, envs, strict=True):
+            survivable = spawn_survivable(env.sim, track.seed, env.config.planner)
             obs, _ = env.reset(seed=track.seed)
             active.append({"track": track, "env": env, "obs": obs, "steps": [], "start": env.state,
-                           "states": [env.state], "plans": [None]})
+                           "states": [env.state], "plans": [None], "survivable": survivable})
         while active:
             start = time.perf_counter()
             actions = self.decider.decide(np.stack([a["obs"] for a in active]))
@@ -191,7 +194,10 @@ class Driver:
     def _result(self, a: dict, record: bool) -> dict:
         track, env, start = a["track"], a["env"], a["start"]
         scenario = env.config.scenario
-        metrics = track_metrics(a["steps"], scenario.dt, scenario.steps, start.ego.x, start.lane_of(start.ego.y))
+        metrics = track_metrics(a["steps"], scenario.dt, scenario.steps, start.ego.x, start.lane_of(start.ego.y),
+                                self.spec.offroad_fails)
+        metrics["spawn_survivable"] = a["survivable"]
+        metrics["failure_class"] = classify(a["steps"], a["survivable"], scenario.dt, self.spec.offroad_fails)
         result = {"scenario": track.scenario, "index": track.index, "seed": track.seed, "sim": self.spec.sim,
                   "decider": self.spec.decider, "metrics": metrics,
                   "steps": {key: [s[key] for s in a["steps"]] for key in a["steps"][0]}}
@@ -314,11 +320,12 @@ def summarise(tracks: list[dict]):
 
 
 def summary_markdown(summary) -> list[str]:
-    header = "| scenario | tracks | TTC S. | S.R. [%] | Avg. Pro. [m] | Max. Pro. [m] | Avg. Vel [m/s] | " \
-             "Avg. Jerk [m/s³] | Avg. Acc. [m/s²] | Avg. L.C. | ctrl. eff. [s] |"
-    lines = [header, "|" + "---|" * 11]
+    header = "| scenario | tracks | TTC S. | S.R. [%] | S.R. survivable [%] | Avg. Pro. [m] | Max. Pro. [m] | " \
+             "Avg. Vel [m/s] | Avg. Jerk [m/s³] | Avg. Acc. [m/s²] | Avg. L.C. | ctrl. eff. [s] |"
+    lines = [header, "|" + "---|" * 12]
     for r in summary.itertuples():
         lines.append(f"| {r.scenario} | {r.tracks} | {r.ttc_score:.2f} | {r.success_rate:.1f} | "
+                     f"{r.sr_survivable:.1f} ({r.survivable_tracks}) | "
                      f"{r.avg_progress:.1f} | {r.max_progress:.1f} | {r.avg_velocity:.2f} | {r.avg_jerk:.3f} | "
                      f"{r.avg_acceleration:.3f} | {round(r.avg_lane_changes)} ({r.avg_lane_changes:.2f}) | "
                      f"{r.control_efficiency:.4f} |")
@@ -359,6 +366,8 @@ def parse_args(argv: list[str] | None):
     parser.add_argument("--compile", action="store_true",
                         help="LA-RL: compile the frozen layers (TorchInductor; minutes of compilation per worker, "
                              "then ~2x faster decisions on CPU)")
+    parser.add_argument("--offroad-ok", action="store_true",
+                        help="do not fail a track when the ego's centre leaves the road (default: it fails)")
     parser.add_argument("--video", type=int, default=None, metavar="TRACK",
                         help="write a video and snapshot strip of track TRACK of the (single) scenario")
     args = parser.parse_args(argv)
@@ -383,6 +392,7 @@ def parse_args(argv: list[str] | None):
 def default_out(spec: RunSpec, protocol: str | None, scenarios: list[str] | None) -> Path:
     scope = protocol or ("+".join(scenarios) if scenarios else "all")
     variant = ("" if spec.planner == "slack" else f"__{spec.planner}") + ("__compiled" if spec.compile else "")
+    variant += "" if spec.offroad_fails else "__offroad-ok"
     if spec.checkpoint is not None and Path(spec.checkpoint).resolve() != DEFAULT_CHECKPOINT.resolve():
         variant += f"__{checkpoint_label(Path(spec.checkpoint))}"
     return RUNS / f"{spec.sim}__{spec.decider}__{scope}{variant}"
@@ -397,7 +407,8 @@ def checkpoint_label(path: Path) -> str:
 def main(argv: list[str] | None = None):
     args = parse_args(argv)
     spec = RunSpec(sim=args.sim, decider=args.decider, planner=args.planner, duration=args.duration,
-                   checkpoint=str(args.checkpoint) if args.decider == "larl" else None, compile=args.compile)
+                   checkpoint=str(args.checkpoint) if args.decider == "larl" else None, compile=args.compile,
+                   offroad_fails=not args.offroad_ok)
     tracks = select_tracks(args.protocol, args.scenario, args.tracks)
     checkpoint = None
     if spec.decider == "larl":  # a missing, corrupt or mismatched checkpoint fails here, before any writing

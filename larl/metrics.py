@@ -7,9 +7,13 @@ slacks [m], QP solve time and decision time [s], and the flags collision / unsol
 
 Per-track metrics (:func:`track_metrics`), each defined once here and in the README:
 
-- **success**: the track ran its whole duration with no collision and no unsolvable planner step.
-- **success_steps**: control steps before the first failure (collision or unsolvable); all steps
-  of a successful track.
+- **success**: the track ran its whole duration with no failure: no collision, no unsolvable
+  planner step and (``offroad_fails``, on by default) the ego's centre never off the road.
+- **failure**: the first failure's kind (``collision``, ``unsolvable``, ``offroad``) or None;
+  **failure_step** its step index.
+- **success_steps**: control steps before the first failure; all steps of a successful track.
+- **reversing**: whether any vehicle (the ego or another) moved backwards at some step
+  (negative signed speed); the physics forbids it, the logs prove it.
 - **ttc_score** [s]: mean over the track's steps of ``min(TTC_lead, TTC_CAP)``, where
   ``TTC_lead`` = bumper gap / closing speed to the leader in the ego's lane while the ego closes
   in on it, and ``TTC_CAP`` otherwise (no leader, or not closing). Higher is safer; values near
@@ -33,9 +37,13 @@ import math
 import numpy as np
 
 TTC_CAP = 30.0  # [s] TTC above this (or no closing leader) counts as this; see ttc_score
+METRICS_VERSION = 2  # bump when the metrics change meaning: the report refuses to mix versions
+# (2: off-road fails a track; failure kinds; neighbours and collision geometry in the step logs)
 STEP_FIELDS = ("time", "x", "y", "speed", "vx", "heading", "lane", "target_lane", "action", "acceleration",
                "steering", "jerk", "leader_gap", "ttc", "slack_lon", "slack_lat", "solve_time", "decision_time",
-               "collision", "unsolvable")
+               "collision", "unsolvable", "offroad", "changing", "aborted_change", "planner_aborted",
+               "min_other_speed", "neighbours", "collision_with")
+FLAG_FIELDS = ("collision", "unsolvable", "offroad", "changing", "aborted_change", "planner_aborted")
 
 
 def step_record(info: dict, decision_time: float, solve_time: float) -> dict:
@@ -44,8 +52,9 @@ def step_record(info: dict, decision_time: float, solve_time: float) -> dict:
     record.update(decision_time=float(decision_time), solve_time=float(solve_time))
     for key in ("leader_gap", "ttc"):  # JSON has no infinity: no leader / not closing is None
         record[key] = None if not math.isfinite(record[key]) else float(record[key])
-    for key in ("collision", "unsolvable"):
+    for key in FLAG_FIELDS:
         record[key] = bool(record[key])
+    record["min_other_speed"] = None if record["min_other_speed"] is None else round(record["min_other_speed"], 3)
     for key in ("lane", "target_lane", "action"):
         record[key] = int(record[key])
     return {key: record[key] for key in STEP_FIELDS}
@@ -57,22 +66,39 @@ def ttc_score(steps: list[dict]) -> float:
     return float(np.mean(values)) if values else math.nan
 
 
-def track_metrics(steps: list[dict], dt: float, duration_steps: int, start_x: float, start_lane: int) -> dict:
+def first_failure(steps: list[dict], offroad_fails: bool = True) -> tuple[str | None, int | None]:
+    """(kind, step index) of the first failure: a collision, an unsolvable step or, with
+    ``offroad_fails``, the ego's centre off the road; (None, None) when there is none."""
+    kinds = ("collision", "unsolvable") + (("offroad",) if offroad_fails else ())
+    for i, s in enumerate(steps):
+        for kind in kinds:
+            if s.get(kind):
+                return kind, i
+    return None, None
+
+
+def track_metrics(steps: list[dict], dt: float, duration_steps: int, start_x: float, start_lane: int,
+                  offroad_fails: bool = True) -> dict:
     """All per-track metrics of a step log (see the module docstring); ``start_x`` [m] and
     ``start_lane`` are the ego's at reset, ``duration_steps`` the scenario's control steps."""
     if not steps:
         raise ValueError("a track needs at least one step")
-    failed = [i for i, s in enumerate(steps) if s["collision"] or s["unsolvable"]]
-    success = not failed and len(steps) >= duration_steps
+    failure, failure_step = first_failure(steps, offroad_fails)
+    success = failure is None and len(steps) >= duration_steps
     accelerations = np.array([s["acceleration"] for s in steps])
     lanes = np.array([start_lane] + [s["lane"] for s in steps])
     lane_moves = np.diff(lanes)
     return {
         "success": bool(success),
-        "success_steps": failed[0] if failed else len(steps),
+        "failure": failure,
+        "failure_step": failure_step,
+        "success_steps": len(steps) if failure_step is None else failure_step,
         "steps": len(steps),
         "collision": any(s["collision"] for s in steps),
         "unsolvable_steps": sum(s["unsolvable"] for s in steps),
+        "offroad_steps": sum(bool(s.get("offroad")) for s in steps),
+        "reversing": any(s["speed"] < 0 or (s.get("min_other_speed") is not None and s["min_other_speed"] < 0)
+                         for s in steps),
         "ttc_score": ttc_score(steps),
         "progress": float(steps[-1]["x"] - start_x),
         "avg_velocity": float(np.mean([s["speed"] for s in steps])),
@@ -88,8 +114,9 @@ def track_metrics(steps: list[dict], dt: float, duration_steps: int, start_x: fl
 
 def summarise_tracks(rows, by: list[str]):
     """Per group of ``by`` columns of a DataFrame of per-track metrics (one row per track): the
-    table quantities — success rate [%] with its 95 % Wilson interval, means of the metrics,
-    maximum progress and lane changes, collision count."""
+    table quantities — success rate [%] with its 95 % Wilson interval, and over the tracks the spawn
+    oracle calls survivable; means of the metrics (speed, jerk and acceleration also over the
+    successful tracks alone, ``*_success``), maximum progress and lane changes, collision count."""
     import pandas as pd
 
     from larl.stats import wilson_interval
@@ -98,8 +125,14 @@ def summarise_tracks(rows, by: list[str]):
     for keys, g in rows.groupby(by, sort=False):
         n, wins = len(g), int(g["success"].sum())
         low, high = wilson_interval(wins, n)
+        survivable = g[g["spawn_survivable"].fillna(True).astype(bool)] if "spawn_survivable" in g else g
+        won = g[g["success"]]
         out.append({**dict(zip(by, keys if isinstance(keys, tuple) else (keys,), strict=True)),
                     "tracks": n, "success_rate": 100 * wins / n, "sr_low": 100 * low, "sr_high": 100 * high,
+                    "survivable_tracks": len(survivable),
+                    "sr_survivable": 100 * survivable["success"].mean() if len(survivable) else math.nan,
+                    "avg_velocity_success": won["avg_velocity"].mean(), "avg_jerk_success": won["avg_jerk"].mean(),
+                    "avg_acceleration_success": won["avg_acceleration"].mean(),
                     "ttc_score": g["ttc_score"].mean(), "avg_progress": g["progress"].mean(),
                     "max_progress": g["progress"].max(), "avg_velocity": g["avg_velocity"].mean(),
                     "avg_jerk": g["avg_jerk"].mean(), "avg_acceleration": g["avg_acceleration"].mean(),

@@ -64,7 +64,7 @@ def scenario_text(state: TrafficState, config: ObservationConfig | None = None) 
     config = config or ObservationConfig()
     lane = state.lane_of(state.ego.y)
     lines = [f"ego: lane {lane} of {state.lanes}, {round(state.ego.vx)} m/s"]
-    if state.target_lane != lane:
+    if state.changing:
         lines[0] += f", changing to lane {state.target_lane}"
     lines.append(_lane_line(state, lane, "same lane", config))
     lines.append(_lane_line(state, lane - 1, "left lane", config))

@@ -3,8 +3,10 @@
 Every run directory written by :mod:`larl.evaluate` is read (its ``config.json`` names the
 simulator, decider, planner variant and the checkpoint's training reward); for each simulator:
 
-- ``table2_<sim>``: Table II layout, method × scenario: TTC S., S.R. [95 % CI], Avg./Max. Pro.,
-  Avg. Vel, Avg. Jerk, Avg. Acc., Avg. L.C. as "round (mean)";
+- ``table2_<sim>``: Table II layout, method × scenario: TTC S., S.R. [95 % CI] over all tracks
+  and over the tracks the spawn oracle calls survivable (:mod:`larl.oracle`), Avg./Max. Pro.,
+  Avg. Vel, Avg. Jerk, Avg. Acc. (each over all tracks / over the successful ones), Avg. L.C. as
+  "round (mean)";
 - ``table3_ablation_<sim>``: LA-RL and its ablations (less slack, simple reward) on the
   challenging scenarios;
 - ``table4_lane_change_<sim>``: lane-change intention in low density (left, right, max);
@@ -16,7 +18,11 @@ simulator, decider, planner variant and the checkpoint's training reward); for e
 - ``fig_success_steps_<sim>.png``: success steps per method and scenario (box plot);
 - ``cross_sim``: success rate per scenario and method in highway-env and SUMO, the difference,
   and each rate's 95 % CI, over the tracks run in both (paired: the same seeds, the same initial
-  traffic).
+  traffic);
+- ``taxonomy_<sim>``: every failed track's class (:mod:`larl.taxonomy`) per method and scenario.
+
+Every run must carry the current metrics version (:data:`larl.metrics.METRICS_VERSION`): the
+report refuses to mix versions and names the runs to redo or remove.
 
 Markdown, CSV and LaTeX go to ``eval/results/report/``; the README's report block is rewritten.
 Success-rate intervals are Wilson score intervals (:func:`larl.stats.wilson_interval`).
@@ -36,8 +42,9 @@ import pandas as pd  # noqa: E402
 
 from larl.benchmarks.common import README  # noqa: E402
 from larl.evaluate import RUNS, read_run  # noqa: E402
-from larl.metrics import summarise_tracks  # noqa: E402
+from larl.metrics import METRICS_VERSION, summarise_tracks  # noqa: E402
 from larl.protocols import get_protocol  # noqa: E402
+from larl.taxonomy import CLASSES  # noqa: E402
 
 REPORT = RUNS.parent / "report"
 DECIDER_LABELS = {"larl": "LA-RL", "keep": "Lane keep + MPC", "rule": "Rule (gap acceptance) + MPC"}
@@ -74,16 +81,21 @@ def load_tracks(runs: Path = RUNS, shortened: bool = False) -> pd.DataFrame:
     Runs with a ``--duration`` override are not the paper's protocol and are skipped unless
     ``shortened``."""
     rows, source = [], {}
-    for config_file in sorted(Path(runs).glob("*/config.json")):
-        config, tracks = read_run(config_file.parent)
+    configs = {path.parent: read_run(path.parent) for path in sorted(Path(runs).glob("*/config.json"))}
+    stale = sorted(out.name for out, (config, _) in configs.items()
+                   if config.get("metrics_version") != METRICS_VERSION)
+    if stale:
+        raise ValueError(f"runs of another metrics version than {METRICS_VERSION} (the report never mixes "
+                         f"versions): {', '.join(stale)}; re-run them or remove them")
+    for out, (config, tracks) in configs.items():
         if config.get("duration") is not None and not shortened:
             continue
         for t in tracks:
             key = config["sim"], method_label(config), t["scenario"], t["index"]
             if key in source:  # two configurations of one method (say eager and --compile): never mixed
                 raise ValueError(f"track {key[3]} of {key[2]} for {key[1]} in {key[0]} is in two runs: "
-                                 f"{source[key].name} and {config_file.parent.name}; remove one")
-            source[key] = config_file.parent
+                                 f"{source[key].name} and {out.name}; remove one")
+            source[key] = out
             rows.append({"sim": key[0], "method": key[1], "scenario": key[2], "index": key[3], **t["metrics"]})
     return pd.DataFrame(rows)
 
@@ -113,14 +125,22 @@ def write_table(name: str, frame: pd.DataFrame, title: str, out: Path) -> list[s
     return lines
 
 
+def _all_and_successful(all_tracks: float, successful: float, digits: int) -> str:
+    return f"{all_tracks:.{digits}f} / " + ("–" if np.isnan(successful) else f"{successful:.{digits}f}")
+
+
 def metric_rows(agg: pd.DataFrame, scenarios: list[str], labels: dict[str, str], column: str) -> pd.DataFrame:
     rows = []
     for r in agg[agg["scenario"].isin(scenarios)].itertuples():
         rows.append({"Method": r.method, column: labels[r.scenario], "Tracks": r.tracks,
                      "TTC S.": f"{r.ttc_score:.2f}", "S.R. [%] [95% CI]": _sr(r),
+                     "S.R. survivable [%] (tracks)": f"{r.sr_survivable:.1f} ({r.survivable_tracks})",
                      "Avg. Pro. [m]": f"{r.avg_progress:.1f}", "Max. Pro. [m]": f"{r.max_progress:.1f}",
-                     "Avg. Vel [m/s]": f"{r.avg_velocity:.2f}", "Avg. Jerk [m/s³]": f"{r.avg_jerk:.3f}",
-                     "Avg. Acc. [m/s²]": f"{r.avg_acceleration:.3f}", "Avg. L.C.": _round_mean(r.avg_lane_changes)})
+                     "Avg. Vel [m/s] all / succ.": _all_and_successful(r.avg_velocity, r.avg_velocity_success, 2),
+                     "Avg. Jerk [m/s³] all / succ.": _all_and_successful(r.avg_jerk, r.avg_jerk_success, 3),
+                     "Avg. Acc. [m/s²] all / succ.": _all_and_successful(r.avg_acceleration,
+                                                                        r.avg_acceleration_success, 3),
+                     "Avg. L.C.": _round_mean(r.avg_lane_changes)})
     frame = pd.DataFrame(rows)
     if frame.empty:
         return frame
@@ -189,6 +209,20 @@ def cross_sim_table(tracks: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def taxonomy_table(tracks: pd.DataFrame, scenarios: list[str]) -> pd.DataFrame:
+    """Per method and scenario: tracks, failures, and the failures of each class."""
+    rows = []
+    order = {s: i for i, s in enumerate(scenarios)}
+    for (method, scenario), g in sorted(tracks.groupby(["method", "scenario"]),
+                                        key=lambda item: (item[0][0], order.get(item[0][1], len(order)))):
+        failed = g[~g["success"]]
+        counts = failed["failure_class"].value_counts()
+        rows.append({"Method": method, "Scenario": scenario, "Tracks": len(g),
+                     "Unsurvivable seeds": int((~g["spawn_survivable"].astype(bool)).sum()), "Failed": len(failed),
+                     **{name: int(counts.get(name, 0)) for name in CLASSES}})
+    return pd.DataFrame(rows)
+
+
 def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, shortened: bool = False) -> list[str]:
     """Write every table and figure the runs allow; returns the report as Markdown lines."""
     tracks = load_tracks(runs, shortened)
@@ -233,6 +267,8 @@ def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, s
         table5 = pd.DataFrame(efficiency).sort_values(["Setting", "Method"], kind="stable")
         lines += write_table(f"table5_control_efficiency_{sim}", table5,
                              f"Table V layout, control efficiency ({sim})", out) + [""]
+        lines += write_table(f"taxonomy_{sim}", taxonomy_table(t, three + hard),
+                             f"Failure taxonomy: failed tracks by class ({sim}; `larl.taxonomy`)", out) + [""]
         for path in figures(a, t, sim, out):
             lines += [f"![{path.stem}](eval/results/report/{path.name})", ""]
     (out / "report.md").write_text("\n".join(lines) + "\n")

@@ -9,6 +9,11 @@ Conventions (the whole package uses these; each simulator adapter converts at it
 - ``heading`` [rad] is measured from +x toward +y (positive = pointing right), 0 = along the road.
 - ``vx``, ``vy`` [m/s] are the velocity of the vehicle's centre in the same axes.
 - Positions are vehicle centres (not bumpers); ``length``/``width`` [m] are the body size.
+- Longitudinal motion is signed: ``VehicleState.speed`` is negative for a vehicle moving
+  backwards (against its heading), so nothing above the adapters mistakes reversing for driving.
+- ``VehicleState.lane`` is the lane whose centre is nearest to the vehicle's centre
+  (:func:`lane_index`), in every adapter; :meth:`TrafficState.lanes_occupied` gives every lane the
+  body overlaps (a changing vehicle straddles two).
 
 An observation array holds the state exactly (float64): a header, the ego, then the K nearest
 other vehicles by centre distance, each with a presence flag; ``decode(encode(s)) == s`` for any
@@ -21,6 +26,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from larl.config import LANE_REACHED_TOL
 
 
 def lane_index(y: float, lane_width: float, lanes: int) -> int:
@@ -42,8 +49,21 @@ class VehicleState:
 
     @property
     def speed(self) -> float:
-        """Speed [m/s] (magnitude of the velocity)."""
-        return math.hypot(self.vx, self.vy)
+        """Signed speed [m/s]: the velocity's magnitude, negative when it points backwards
+        (against the heading)."""
+        magnitude = math.hypot(self.vx, self.vy)
+        forward = self.vx * math.cos(self.heading) + self.vy * math.sin(self.heading)
+        return -magnitude if forward < 0 else magnitude
+
+    @property
+    def half_extent_y(self) -> float:
+        """Half of the body's lateral extent [m] (its rotated rectangle projected on y)."""
+        return 0.5 * (abs(self.length * math.sin(self.heading)) + abs(self.width * math.cos(self.heading)))
+
+    @property
+    def half_extent_x(self) -> float:
+        """Half of the body's longitudinal extent [m] (projected on x)."""
+        return 0.5 * (abs(self.length * math.cos(self.heading)) + abs(self.width * math.sin(self.heading)))
 
     def as_tuple(self) -> tuple[float, ...]:
         return (self.x, self.y, self.vx, self.vy, self.heading, self.lane, self.length, self.width, self.id)
@@ -68,6 +88,12 @@ class TrafficState:
         if self.lanes < 1 or not 0 <= self.target_lane < self.lanes:
             raise ValueError(f"lanes={self.lanes} and target_lane={self.target_lane} are inconsistent")
 
+    @property
+    def changing(self) -> bool:
+        """Whether a lane change is under way: the ego's centre is farther than
+        ``LANE_REACHED_TOL`` from its target lane's centre."""
+        return abs(self.ego.y - self.lane_center(self.target_lane)) >= LANE_REACHED_TOL
+
     def lane_center(self, lane: int) -> float:
         """Lateral position [m] of the centre of ``lane``."""
         return lane * self.lane_width
@@ -76,14 +102,30 @@ class TrafficState:
         """Lane index containing lateral position ``y`` [m], clamped to the road."""
         return lane_index(y, self.lane_width, self.lanes)
 
-    def leader(self, lane: int) -> VehicleState | None:
-        """Nearest vehicle ahead of the ego (x_i > x_ego) whose centre lies in ``lane``."""
-        ahead = [v for v in self.others if v.x > self.ego.x and self.lane_of(v.y) == lane]
+    def lanes_occupied(self, vehicle: VehicleState, horizon: float = 0.0) -> range:
+        """Lanes whose area the body of ``vehicle`` overlaps now or, with ``horizon`` [s] > 0, at
+        any time up to ``horizon`` at its current lateral velocity (a changing vehicle straddles
+        two lanes; one about to cut in already occupies the lane it heads for)."""
+        half = vehicle.half_extent_y
+        drift = vehicle.vy * horizon
+        low, high = vehicle.y - half + min(drift, 0.0), vehicle.y + half + max(drift, 0.0)
+        first = math.floor(low / self.lane_width + 0.5)
+        last = math.ceil(high / self.lane_width - 0.5)  # lane i spans ((i − ½)W, (i + ½)W), open
+        return range(max(first, 0), min(last, self.lanes - 1) + 1)
+
+    def _in_lane(self, vehicle: VehicleState, lane: int, occupancy: bool, horizon: float) -> bool:
+        return lane in self.lanes_occupied(vehicle, horizon) if occupancy else self.lane_of(vehicle.y) == lane
+
+    def leader(self, lane: int, occupancy: bool = False, horizon: float = 0.0) -> VehicleState | None:
+        """Nearest vehicle ahead of the ego (x_i > x_ego) whose centre lies in ``lane`` (with
+        ``occupancy``: whose body overlaps it, see :meth:`lanes_occupied`)."""
+        ahead = [v for v in self.others if v.x > self.ego.x and self._in_lane(v, lane, occupancy, horizon)]
         return min(ahead, key=lambda v: (v.x, v.id), default=None)
 
-    def follower(self, lane: int) -> VehicleState | None:
-        """Nearest vehicle behind the ego (x_i <= x_ego) whose centre lies in ``lane``."""
-        behind = [v for v in self.others if v.x <= self.ego.x and self.lane_of(v.y) == lane]
+    def follower(self, lane: int, occupancy: bool = False, horizon: float = 0.0) -> VehicleState | None:
+        """Nearest vehicle behind the ego (x_i <= x_ego) whose centre lies in ``lane`` (with
+        ``occupancy``: whose body overlaps it)."""
+        behind = [v for v in self.others if v.x <= self.ego.x and self._in_lane(v, lane, occupancy, horizon)]
         return max(behind, key=lambda v: (v.x, -v.id), default=None)
 
     def on_road(self, vehicle: VehicleState | None = None) -> bool:
@@ -158,3 +200,4 @@ class StepResult:
     collision: bool
     offroad: bool
     info: dict = field(default_factory=dict)
+    collision_partner: int | None = None  # id of the vehicle the ego collided with, when known

@@ -4,11 +4,9 @@ from __future__ import annotations
 
 import math
 
-from highway_env.road.road import Road
-
 from larl.config import get_scenario
 from larl.sims.highway import HighwaySimulator
-from larl.sims.highway_road import VectorisedRoad
+from larl.sims.highway_road import ForwardOnlyRoad, ForwardOnlyVectorisedRoad
 from larl.state import Control
 
 LIMITS = (-6.0, 3.0, 0.05)
@@ -29,7 +27,8 @@ def test_vectorised_road_steps_exactly_like_highway_envs_road():
     for seed in (0, 1):
         stock.reset(seed=seed)
         fast.reset(seed=seed)
-        assert type(stock.env.unwrapped.road) is Road and type(fast.env.unwrapped.road) is VectorisedRoad
+        assert type(stock.env.unwrapped.road) is ForwardOnlyRoad
+        assert type(fast.env.unwrapped.road) is ForwardOnlyVectorisedRoad
         before = _snapshot(stock)
         assert _snapshot(fast) == before
         for k in range(60):

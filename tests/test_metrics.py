@@ -13,7 +13,9 @@ def step(k: int, **overrides) -> dict:
     """Step k of a plain track: 25 m/s in lane 1, no leader, nothing happening."""
     record = {key: 0.0 for key in STEP_FIELDS}
     record.update(time=DT * (k + 1), x=100.0 + 5.0 * (k + 1), y=4.0, speed=25.0, vx=25.0, lane=1, target_lane=1,
-                  action=1, ttc=None, leader_gap=None, collision=False, unsolvable=False, decision_time=0.01)
+                  action=1, ttc=None, leader_gap=None, collision=False, unsolvable=False, offroad=False,
+                  changing=False, aborted_change=False, planner_aborted=False, min_other_speed=20.0,
+                  neighbours={}, collision_with=None, decision_time=0.01)
     record.update(overrides)
     return record
 
@@ -68,3 +70,14 @@ def test_step_record_from_env_info():
     record = step_record(info, decision_time=0.03, solve_time=0.001)
     assert record["ttc"] is None and record["leader_gap"] == 12.0 and record["lane"] == 2
     assert record["collision"] is False and record["decision_time"] == 0.03 and list(record) == list(STEP_FIELDS)
+
+
+def test_offroad_fails_a_track_unless_allowed_and_reversing_is_flagged():
+    steps = [step(k) for k in range(10)]
+    steps[4] = step(4, offroad=True)
+    m = track_metrics(steps, DT, 10, 100.0, 1)
+    assert not m["success"] and (m["failure"], m["failure_step"], m["success_steps"]) == ("offroad", 4, 4)
+    assert track_metrics(steps, DT, 10, 100.0, 1, offroad_fails=False)["success"]
+    assert not m["reversing"]
+    steps[6] = step(6, min_other_speed=-0.2)
+    assert track_metrics(steps, DT, 10, 100.0, 1)["reversing"]

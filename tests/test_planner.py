@@ -63,7 +63,7 @@ def test_hard_variant_reports_unsolvable_on_a_crowded_start():
     soft = MPCDCBFPlanner(get_planner_config("slack")).plan(crowded, tracker.update(ACTION_KEEP, crowded))
     cfg = planner.config
     assert soft.diagnostics.solved and soft.diagnostics.slack_lon > 0
-    assert soft.control.acceleration == pytest.approx(-cfg.jerk_max * cfg.dt)  # brakes as hard as the rate limit allows
+    assert soft.control.acceleration == pytest.approx(cfg.a_min)  # full braking at the first step after a reset
 
 
 def test_lateral_barrier_holds_the_ego_beside_a_vehicle_in_the_target_lane():

@@ -5,10 +5,14 @@ The QP (Eq. optimization), built once per planner with CasADi and solved every s
     min  Σ_k ‖u_k‖²_Q + ‖u_k − u_{k−1}‖²_P + ‖x_{k+1} − x_ref‖²_R  +  S ψ_N²  +  εᵀR_ε ε + ρᵀε
     s.t. x_{k+1} = Ā_k x_k + B̄_k u_k + C̄_k                 (model linearised at the operating point)
          h_lon(x_{k+1}) − (1 − γ_h) h_lon(x_k) ≥ −ε_lon       (leader in ego lane and target lane)
-         h_lat(x_{k+1}) − (1 − γ_l) h_lat(x_k) ≥ −ε_lat       (adjacent vehicles with |x − x_i| ≤ r_roi)
+         h_lat(x_{k+1}) − (1 − γ_l) h_lat(x_k) ≥ −ε_lat       (adjacent vehicles in the region of interest)
          x ∈ X, u ∈ U, Δu ∈ U_d,  ε ≥ 0   (ε = 0 for the "hard" variant)
 
-with x = (x, y, v, ψ), u = (a, δ), h_lon = σ(x_i − x) − α v − r_lon and h_lat = σ(y − y_i) − r_lat.
+with x = (x, y, v, ψ), u = (a, δ) and barriers from the bodies' real geometry:
+h_lon = σ(x_i − x) − (l_i + l_e)/2 − α v − r_lon (bumper to bumper, both lengths),
+h_lat = σ(y − y_i) − (w_i + w_e)/2 − r_lat − |vy_i − vy_e| Δt (both widths, plus the relative
+lateral motion of one control step), active while |x − x_i| ≤ (l_i + l_e)/2 + r_roi.
+Each vehicle's distance r_i (the terms after σ(·) but α v) is a parameter of its barrier slot.
 The barrier inequality is the paper's Δh + γh ≥ ε written with a non-negative relaxation
 ε := −ε_paper, so ε ≥ 0 is the amount by which safety is relaxed. The signs σ of the absolute
 values are fixed *outside* the solver from the current relative position (CasADi's ``fabs``
@@ -66,10 +70,20 @@ class QPLayout:
 
     # parameter vector: x0, u_prev, operating points, reference, leaders, lateral vehicles
     @property
+    def leader_slot(self) -> int:
+        """(active, sign, r_i, x_i,0..N)"""
+        return self.horizon + 4
+
+    @property
+    def lateral_slot(self) -> int:
+        """(sign, r_i, y_i,0..N, mask_0..N−1)"""
+        return 2 * self.horizon + 3
+
+    @property
     def p_sizes(self) -> dict[str, int]:
         n = self.horizon
         return {"x0": NX, "u_prev": NU, "x_bar": NX * n, "u_bar": NU * n, "ref": 2,
-                "leaders": self.n_leaders * (n + 3), "lateral": self.n_lateral * (2 * n + 2)}
+                "leaders": self.n_leaders * self.leader_slot, "lateral": self.n_lateral * self.lateral_slot}
 
     @property
     def n_p(self) -> int:
@@ -87,6 +101,30 @@ class PlanDiagnostics:
     n_leaders: int  # active longitudinal barriers
     n_lateral: int  # active lateral barriers
     trajectory: np.ndarray = field(repr=False)  # (N+1, 4) planned (x, y, v, ψ)
+    aborted: bool = False  # the planner aborted the lane change under way (target lane blocked)
+
+
+@dataclass
+class _Solution:
+    """One QP solve, before the planner keeps it."""
+
+    p: np.ndarray
+    z: np.ndarray
+    lam_g: np.ndarray
+    cost: float
+    status: str
+    solved: bool
+    solve_time: float  # [s]
+    n_leaders: int
+    n_lateral: int
+
+    @property
+    def slack_lon(self) -> float:
+        return float(max(self.z[-2], 0.0)) if self.solved else math.inf
+
+    @property
+    def slack_lat(self) -> float:
+        return float(max(self.z[-1], 0.0)) if self.solved else math.inf
 
 
 @dataclass
@@ -145,24 +183,24 @@ def build_qp(config: PlannerConfig):
         u_prev = u
     cost += config.s_terminal_yaw * xs[-1][3] ** 2
 
-    # longitudinal barriers: slot j = (active, sign, x_i,0..N)
+    # longitudinal barriers: slot j = (active, sign, r_i, x_i,0..N)
     leaders = parts["leaders"]
     for j in range(config.n_leaders):
-        base = j * (n + 3)
-        active, sign = leaders[base], leaders[base + 1]
-        h = [sign * (leaders[base + 2 + k] - xs[k][0]) - config.alpha * xs[k][2] - config.r_lon for k in range(n + 1)]
+        base = j * layout.leader_slot
+        active, sign, r_i = leaders[base], leaders[base + 1], leaders[base + 2]
+        h = [sign * (leaders[base + 3 + k] - xs[k][0]) - config.alpha * xs[k][2] - r_i for k in range(n + 1)]
         for k in range(n):
             g.append(active * (h[k + 1] - (1 - config.gamma_lon) * h[k]) + eps[0])
             lbg.append(0.0)
             ubg.append(math.inf)
-    # lateral barriers: slot j = (sign, y_i,0..N, mask_0..N−1); the mask encodes the ROI test
+    # lateral barriers: slot j = (sign, r_i, y_i,0..N, mask_0..N−1); the mask encodes the ROI test
     lateral = parts["lateral"]
     for j in range(config.n_lateral):
-        base = j * (2 * n + 2)
-        sign = lateral[base]
-        h = [sign * (xs[k][1] - lateral[base + 1 + k]) - config.r_lat for k in range(n + 1)]
+        base = j * layout.lateral_slot
+        sign, r_i = lateral[base], lateral[base + 1]
+        h = [sign * (xs[k][1] - lateral[base + 2 + k]) - r_i for k in range(n + 1)]
         for k in range(n):
-            g.append(lateral[base + n + 2 + k] * (h[k + 1] - (1 - config.gamma_lat) * h[k]) + eps[1])
+            g.append(lateral[base + n + 3 + k] * (h[k + 1] - (1 - config.gamma_lat) * h[k]) + eps[1])
             lbg.append(0.0)
             ubg.append(math.inf)
 
@@ -177,11 +215,30 @@ def build_qp(config: PlannerConfig):
 
 
 # ---------------------------------------------------------------- obstacle selection
+def roi_half_length(ego: VehicleState, other: VehicleState, config: PlannerConfig) -> float:
+    """|x − x_i| [m] below which the lateral barrier to ``other`` is active: the bodies'
+    longitudinal half extents plus r_roi."""
+    return ego.half_extent_x + other.half_extent_x + config.r_roi
+
+
+def lateral_distance(ego: VehicleState, other: VehicleState, config: PlannerConfig) -> float:
+    """r_i of the lateral barrier [m]: both half widths, r_lat, and the relative lateral motion of
+    one control step."""
+    return ego.half_extent_y + other.half_extent_y + config.r_lat + abs(other.vy - ego.vy) * config.dt
+
+
+def longitudinal_distance(ego: VehicleState, other: VehicleState, config: PlannerConfig) -> float:
+    """r_i of the longitudinal barrier [m]: both half lengths plus the bumper gap r_lon."""
+    return ego.half_extent_x + other.half_extent_x + config.r_lon
+
+
 def lateral_candidates(state: TrafficState, config: PlannerConfig) -> list[VehicleState]:
-    """Vehicles beside the ego (adjacent lanes, clear lateral side) that may enter the ROI."""
-    ego, reach = state.ego, config.r_roi + config.horizon * config.dt * (config.v_max - config.v_min)
+    """Vehicles beside the ego (bodies clear of each other laterally, within 1.5 lanes) that may
+    enter the region of interest within the horizon."""
+    ego, closing = state.ego, config.horizon * config.dt * (config.v_max - config.v_min)
     near = [v for v in state.others
-            if 1.0 <= abs(v.y - ego.y) <= 1.5 * state.lane_width and abs(v.x - ego.x) <= reach]
+            if ego.half_extent_y + v.half_extent_y <= abs(v.y - ego.y) <= 1.5 * state.lane_width
+            and abs(v.x - ego.x) <= roi_half_length(ego, v, config) + closing]
     return sorted(near, key=lambda v: (abs(v.x - ego.x), v.id))[:config.n_lateral]
 
 
@@ -275,6 +332,19 @@ class MPCDCBFPlanner:
                            np.full((n, 1), x0[2]), np.full((n, 1), x0[3])])
         return x_bar, np.zeros((n, NU))
 
+    def leaders(self, state: TrafficState, ref: Reference) -> list[VehicleState]:
+        """The longitudinal barriers' vehicles: the nearest vehicle ahead occupying the ego's lane,
+        then the target lane's (bodies, not centres: a straddling vehicle occupies both lanes, and
+        one whose lateral motion brings it into a lane within ``cut_in_horizon`` already counts)."""
+        lane = state.lane_of(state.ego.y)
+        lanes = [lane] + ([ref.target_lane] if ref.target_lane != lane else [])
+        found: list[VehicleState] = []
+        for lane in lanes[:self.config.n_leaders]:
+            leader = state.leader(lane, occupancy=True, horizon=self.config.cut_in_horizon)
+            if leader is not None and leader not in found:
+                found.append(leader)
+        return found
+
     def parameters(self, state: TrafficState, ref: Reference) -> tuple[np.ndarray, int, int]:
         """Parameter vector p for ``state``; also returns the counts of active barriers."""
         cfg, n, dt = self.config, self.config.horizon, self.config.dt
@@ -285,30 +355,28 @@ class MPCDCBFPlanner:
         times = np.arange(n + 1) * dt
         ego_x_pred = np.concatenate([[ego.x], x_bar[1:, 0], [x_bar[-1, 0] + x_bar[-1, 2] * dt]])
 
-        lanes = [ego.lane] + ([ref.target_lane] if ref.target_lane != ego.lane else [])
-        leaders = np.zeros(cfg.n_leaders * (n + 3))
-        n_leaders = 0
-        for lane in lanes[:cfg.n_leaders]:
-            leader = state.leader(lane)
-            if leader is None:
-                continue
-            base = n_leaders * (n + 3)
-            leaders[base:base + 2] = (1.0, 1.0)  # active; leader is ahead so |x − x_i| = x_i − x
-            leaders[base + 2:base + n + 3] = self.predict_x(leader, times)
-            n_leaders += 1
+        leader_slot, lateral_slot = self.layout.leader_slot, self.layout.lateral_slot
+        leaders = np.zeros(cfg.n_leaders * leader_slot)
+        chosen = self.leaders(state, ref)
+        for j, leader in enumerate(chosen):
+            base = j * leader_slot
+            # active; the leader is ahead so |x − x_i| = x_i − x; its bumper-to-bumper distance
+            leaders[base:base + 3] = (1.0, 1.0, longitudinal_distance(ego, leader, cfg))
+            leaders[base + 3:base + leader_slot] = self.predict_x(leader, times)
 
-        lateral = np.zeros(cfg.n_lateral * (2 * n + 2))
+        lateral = np.zeros(cfg.n_lateral * lateral_slot)
         n_lateral = 0
         for j, other in enumerate(lateral_candidates(state, cfg)):
-            base = j * (2 * n + 2)
+            base = j * lateral_slot
             xi = self.predict_x(other, times)
-            mask = (np.abs(ego_x_pred - xi) <= cfg.r_roi)[:n]
+            mask = (np.abs(ego_x_pred - xi) <= roi_half_length(ego, other, cfg))[:n]
             lateral[base] = 1.0 if ego.y >= other.y else -1.0
-            lateral[base + 1:base + n + 2] = other.y + other.vy * times
-            lateral[base + n + 2:base + 2 * n + 2] = mask
+            lateral[base + 1] = lateral_distance(ego, other, cfg)
+            lateral[base + 2:base + n + 3] = other.y + other.vy * times
+            lateral[base + n + 3:base + lateral_slot] = mask
             n_lateral += int(mask.any())
         p = np.concatenate([x0, self.u_prev, x_bar.ravel(), u_bar.ravel(), [ref.y_ref, ref.v_ref], leaders, lateral])
-        return p, n_leaders, n_lateral
+        return p, len(chosen), n_lateral
 
     # ------------------------------------------------------------ solve
     def problem(self, state: TrafficState, ref: Reference) -> tuple[dict, int, int]:
@@ -319,15 +387,14 @@ class MPCDCBFPlanner:
         yaw_bound = max(self.config.yaw_max, abs(self.committed_yaw(p[2], p[3], self.u_prev[1])))
         lbg, ubg = self._lbg.copy(), self._ubg.copy()
         lbg[self._yaw_rows], ubg[self._yaw_rows] = -yaw_bound, yaw_bound
-        return {"p": p, "x0": z0, "lbx": self._lbz, "ubx": self._ubz, "lbg": lbg, "ubg": ubg}, n_leaders, n_lateral
-
-    def plan(self, state: TrafficState, ref: Reference) -> Plan:
-        """Solve the QP for ``state`` and return the first control with diagnostics."""
-        args, n_leaders, n_lateral = self.problem(state, ref)
-        p = args["p"]
-        x0 = p[:NX]
+        args = {"p": p, "x0": z0, "lbx": self._lbz, "ubx": self._ubz, "lbg": lbg, "ubg": ubg}
         if self._lam_g is not None:
             args["lam_g0"] = self._lam_g
+        return args, n_leaders, n_lateral
+
+    def _solve(self, state: TrafficState, ref: Reference) -> _Solution:
+        """Solve the QP for ``(state, ref)`` without changing the planner's warm start."""
+        args, n_leaders, n_lateral = self.problem(state, ref)
         start = time.perf_counter()
         sol = self._solver(**args)
         solve_time = time.perf_counter() - start
@@ -335,22 +402,49 @@ class MPCDCBFPlanner:
         raw_status = stats.get("return_status", "unknown")
         status = _DAQP_STATUS.get(raw_status, str(raw_status)) if self.config.solver == "daqp" else str(raw_status)
         z = np.asarray(sol["x"]).ravel()
-        solved = bool(stats.get("success", False)) and np.all(np.isfinite(z))
-        if not solved:
+        solved = bool(stats.get("success", False)) and bool(np.all(np.isfinite(z)))
+        return _Solution(args["p"], z, np.asarray(sol["lam_g"]).ravel(), float(sol["f"]), status, solved,
+                         solve_time, n_leaders, n_lateral)
+
+    def plan(self, state: TrafficState, ref: Reference) -> Plan:
+        """Solve the QP for ``state`` and return the first control with diagnostics.
+
+        During a lane change, a plan that needs longitudinal slack (the target lane is blocked) is
+        compared with a plan back to the origin lane; when that one needs less, the change is
+        aborted (``diagnostics.aborted``; the caller turns its reference around).
+        """
+        solution = self._solve(state, ref)
+        aborted = False
+        if ref.changing and (not solution.solved or solution.slack_lon > self.config.abort_slack_tol):
+            back = Reference(target_lane=ref.origin_lane, y_ref=state.lane_center(ref.origin_lane),
+                             v_ref=ref.v_ref, origin_lane=ref.origin_lane)
+            alternative = self._solve(state, back)
+            if alternative.solved and (not solution.solved or
+                                       alternative.slack_lon < solution.slack_lon - self.config.abort_slack_tol):
+                alternative.solve_time += solution.solve_time
+                solution, aborted = alternative, True
+        return self._commit(state, solution, aborted)
+
+    def _commit(self, state: TrafficState, solution: _Solution, aborted: bool) -> Plan:
+        """Keep ``solution`` as the warm start of the next step; the plan it gives."""
+        x0 = solution.p[:NX]
+        if not solution.solved:
             self._z, self._lam_g = None, None
             control = self.fallback(state)
             self.u_prev = np.array([control.acceleration, control.steering])
             trajectory = np.tile(x0, (self.config.horizon + 1, 1))
-            return Plan(control, PlanDiagnostics(f"fallback: {status}", False, 0.0, 0.0, solve_time, math.nan,
-                                                 n_leaders, n_lateral, trajectory))
-        self._z, self._lam_g = self._shifted(z), np.asarray(sol["lam_g"]).ravel()
+            return Plan(control, PlanDiagnostics(f"fallback: {solution.status}", False, 0.0, 0.0,
+                                                 solution.solve_time, math.nan, solution.n_leaders,
+                                                 solution.n_lateral, trajectory, aborted))
+        z = solution.z
+        self._z, self._lam_g = self._shifted(z), solution.lam_g
         u0 = z[self.layout.u_index(0)]
         self.u_prev = u0.copy()
-        eps = np.maximum(z[self.layout.eps_index], 0.0)
-        trajectory = np.asarray(self._rollout(z, p))
+        trajectory = np.asarray(self._rollout(z, solution.p))
         self._x_plan = trajectory
-        diagnostics = PlanDiagnostics(status, True, float(eps[0]), float(eps[1]), solve_time,
-                                      float(sol["f"]), n_leaders, n_lateral, trajectory)
+        diagnostics = PlanDiagnostics(solution.status, True, solution.slack_lon, solution.slack_lat,
+                                      solution.solve_time, solution.cost, solution.n_leaders, solution.n_lateral,
+                                      trajectory, aborted)
         return Plan(Control(float(u0[0]), float(u0[1])), diagnostics)
 
     def committed_yaw(self, speed: float, yaw: float, steering: float) -> float:
@@ -368,8 +462,13 @@ class MPCDCBFPlanner:
 
     def fallback(self, state: TrafficState) -> Control:
         """Brake in lane: strong deceleration, PD steering toward the current lane centre."""
-        cfg, ego = self.config, state.ego
-        lateral_error = ego.y - state.lane_center(state.lane_of(ego.y))
-        steering = -cfg.fallback_kp * lateral_error - cfg.fallback_kd * ego.heading
-        accel = max(cfg.fallback_accel, -ego.speed / cfg.dt)  # do not reverse
-        return Control(accel, float(np.clip(steering, -cfg.steer_max, cfg.steer_max)))
+        return brake_in_lane(state, state.lane_of(state.ego.y), self.config.fallback_accel, self.config)
+
+
+def brake_in_lane(state: TrafficState, lane: int, accel: float, config: PlannerConfig) -> Control:
+    """Decelerate at ``accel`` [m/s²] (never into reversing) with PD steering toward ``lane``'s centre."""
+    ego = state.ego
+    lateral_error = ego.y - state.lane_center(lane)
+    steering = -config.fallback_kp * lateral_error - config.fallback_kd * ego.heading
+    accel = max(accel, -max(ego.speed, 0.0) / config.dt)
+    return Control(accel, float(np.clip(steering, -config.steer_max, config.steer_max)))

@@ -1,8 +1,16 @@
 """Action → planner reference: the target lane and the reference speed.
 
-A left/right change sets a target lane that stays set until the ego reaches it (its centre is
-within ``lane_reached_tol`` of the target lane centre); actions received meanwhile do not
-change it. A change that would leave the road is treated as lane keep and flagged illegal.
+Lane-change semantics (the README's "Lane changes"):
+
+- Not changing: *lane keep* holds the current lane; *left/right change* starts a change to the
+  adjacent lane (a change that would leave the road is treated as lane keep and flagged illegal).
+- While a change is under way, *lane keep* and the action toward the target continue it; the
+  **opposite action aborts** it: the target becomes the origin lane (a change back, which the
+  opposite action can abort in turn).
+- The planner also aborts on its own when the target lane is blocked
+  (:meth:`larl.planner.mpc_dcbf.MPCDCBFPlanner.plan`), through :meth:`ReferenceTracker.abort`.
+- A change ends when the ego's centre is within ``lane_reached_tol`` of the target lane's centre
+  (:meth:`larl.state.TrafficState.changing`, so the state itself shows a change in progress).
 """
 
 from __future__ import annotations
@@ -18,8 +26,14 @@ class Reference:
     target_lane: int
     y_ref: float  # [m] centre of the target lane
     v_ref: float  # [m/s]
+    origin_lane: int  # the lane a change under way started from (= target_lane when not changing)
     illegal: bool = False  # the action asked for a lane that does not exist
     started_change: bool = False  # this action started a new lane change
+    aborted_change: bool = False  # this action aborted the change under way
+
+    @property
+    def changing(self) -> bool:
+        return self.target_lane != self.origin_lane
 
 
 def is_legal(action: int, lane: int, lanes: int) -> bool:
@@ -33,29 +47,48 @@ def is_legal(action: int, lane: int, lanes: int) -> bool:
     raise ValueError(f"unknown action {action!r}; expected 0 (left), 1 (keep) or 2 (right)")
 
 
+def _direction(action: int) -> int:
+    """−1 for a left change, +1 for a right change, 0 for lane keep."""
+    return {ACTION_LEFT: -1, ACTION_KEEP: 0, ACTION_RIGHT: 1}[action]
+
+
 class ReferenceTracker:
-    """Keeps the target lane across decisions."""
+    """Keeps the target and origin lanes across decisions."""
 
     def __init__(self, config: PlannerConfig) -> None:
         self.config = config
         self.target_lane = 0
-        self.changing = False
+        self.origin_lane = 0
+
+    @property
+    def changing(self) -> bool:
+        return self.target_lane != self.origin_lane
 
     def reset(self, state: TrafficState) -> None:
-        self.target_lane = state.ego.lane
-        self.changing = False
+        self.target_lane = self.origin_lane = state.lane_of(state.ego.y)
+
+    def _reference(self, state: TrafficState, **flags: bool) -> Reference:
+        return Reference(target_lane=self.target_lane, y_ref=state.lane_center(self.target_lane),
+                         v_ref=self.config.v_ref, origin_lane=self.origin_lane, **flags)
 
     def update(self, action: int, state: TrafficState) -> Reference:
         """Reference for ``action`` taken in ``state``."""
-        lane = state.ego.lane
+        lane = state.lane_of(state.ego.y)
         legal = is_legal(action, lane, state.lanes)
         if self.changing and abs(state.ego.y - state.lane_center(self.target_lane)) < self.config.lane_reached_tol:
-            self.changing = False
-        if not self.changing:
-            self.target_lane = lane
-        started = not self.changing and legal and action != ACTION_KEEP
+            self.origin_lane = self.target_lane  # the change is complete
+        direction = _direction(action)
+        if self.changing:
+            if direction == self.origin_lane - self.target_lane:  # the opposite action
+                return self.abort(state, aborted_change=True)
+            return self._reference(state, illegal=not legal)
+        self.target_lane = self.origin_lane = lane
+        started = legal and direction != 0
         if started:
-            self.target_lane = lane + (-1 if action == ACTION_LEFT else 1)
-            self.changing = True
-        return Reference(target_lane=self.target_lane, y_ref=state.lane_center(self.target_lane),
-                         v_ref=self.config.v_ref, illegal=not legal, started_change=started)
+            self.target_lane = lane + direction
+        return self._reference(state, illegal=not legal, started_change=started)
+
+    def abort(self, state: TrafficState, **flags: bool) -> Reference:
+        """Turn the change under way back to its origin lane; the reference for it."""
+        self.origin_lane, self.target_lane = self.target_lane, self.origin_lane
+        return self._reference(state, **flags)

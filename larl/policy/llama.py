@@ -8,6 +8,8 @@ against the Hugging Face forward pass.
 
 from __future__ import annotations
 
+import functools
+
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -52,6 +54,19 @@ def apply_rotary(x: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor) -> torch
     return x * cos + rotated * sin
 
 
+@functools.cache
+def packing_supported(dtype: torch.dtype) -> bool:
+    """Whether oneDNN can pre-pack ``dtype`` weights on this CPU (its bf16 path needs AVX-512 or
+    AVX-NE-CONVERT; an AVX2-only CPU runs plain matmuls instead)."""
+    if not torch.backends.mkldnn.is_available():
+        return False
+    try:
+        pack_weight(torch.zeros(8, 8, dtype=dtype), 1)
+    except RuntimeError:
+        return False
+    return True
+
+
 def pack_weight(weight: torch.Tensor, batch_hint: int) -> torch.Tensor:
     """A weight matrix (N, K) in oneDNN's pre-packed layout, for matmuls of about ``batch_hint`` rows."""
     return torch.ops.mkldnn._reorder_linear_weight(weight.detach(), batch_hint)
@@ -80,8 +95,8 @@ class LlamaBlock(nn.Module):
 
     def pack(self, batch_hint: int = 64) -> bool:
         """Pre-pack the (frozen, inference-only) weights into oneDNN's layout, which runs bf16
-        matmuls ~1.3-1.7x faster on CPUs with AMX; returns False where oneDNN is unavailable."""
-        if not (torch.backends.mkldnn.is_available() and self.qkv.device.type == "cpu"):
+        matmuls ~1.3-1.7x faster on CPUs with AMX; returns False where oneDNN cannot pack them."""
+        if not (self.qkv.device.type == "cpu" and packing_supported(self.qkv.dtype)):
             return False
         self._packed = {name: pack_weight(getattr(self, name), batch_hint) for name in MATRICES}
         return True

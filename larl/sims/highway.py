@@ -12,6 +12,16 @@ acceleration [m/s²] and steering [rad] reach the vehicle unchanged (tests check
 Each episode's road is a ``VectorisedRoad`` (``larl/sims/highway_road.py``): highway-env's own
 dynamics, bit for bit, with its neighbour search and collision checks vectorised
 (``vectorised_road=False`` keeps the stock ``Road``; ``make bench-sims`` compares the two).
+
+One documented deviation from stock highway-env: **no vehicle drives backwards**
+(:class:`larl.sims.highway_road.ForwardOnly`). Stock highway-env lets speeds fall to −40 m/s, so
+IDM vehicles stopped behind a closer leader roll back into the traffic behind them; here a
+braking command at standstill holds a vehicle at zero. The ego never reverses;
+``stock_reversing=True`` restores highway-env's behaviour for the background vehicles.
+
+Lane index: ``VehicleState.lane`` is the lane of the nearest centre (:func:`larl.state.lane_index`),
+as in every adapter (highway-env's own ``lane_index`` lags behind a lane change). A collision's
+partner is the crashed vehicle nearest to the ego.
 """
 
 from __future__ import annotations
@@ -22,7 +32,7 @@ import numpy as np
 
 from larl.config import ScenarioConfig
 from larl.sims.base import ControlLimits
-from larl.state import Control, StepResult, TrafficState, VehicleState
+from larl.state import Control, StepResult, TrafficState, VehicleState, lane_index
 
 
 def _normalise(value: float, low: float, high: float) -> float:
@@ -34,7 +44,7 @@ class HighwaySimulator:
     """One highway-env episode at a time; see the module docstring for conventions."""
 
     def __init__(self, scenario: ScenarioConfig, control_limits: tuple[float, float, float],
-                 vectorised_road: bool = True) -> None:
+                 vectorised_road: bool = True, stock_reversing: bool = False) -> None:
         from highway_env.envs.highway_env import HighwayEnv
         from highway_env.road.lane import StraightLane
 
@@ -43,6 +53,7 @@ class HighwaySimulator:
                              f"scenario asks for {scenario.lane_width} m")
         self.scenario = scenario
         self.vectorised_road = vectorised_road
+        self.stock_reversing = stock_reversing
         self.limits = ControlLimits.from_limits(control_limits)
         self.env = HighwayEnv(config={
             "lanes_count": scenario.lanes,
@@ -63,10 +74,11 @@ class HighwaySimulator:
     def reset(self, seed: int | None = None) -> TrafficState:
         self.env.reset(seed=self.scenario.seed if seed is None else seed)
         road = self.env.unwrapped.road
-        if self.vectorised_road:
-            from larl.sims.highway_road import VectorisedRoad
+        from larl.sims.highway_road import ForwardOnlyRoad, ForwardOnlyVectorisedRoad
 
-            road.__class__ = VectorisedRoad  # a stateless subclass: same road, faster methods
+        # stateless subclasses: the same road, faster methods and no reversing
+        road.__class__ = ForwardOnlyVectorisedRoad if self.vectorised_road else ForwardOnlyRoad
+        road.ego, road.stock_reversing = self.env.unwrapped.vehicle, self.stock_reversing
         self._ids = {id(v): i for i, v in enumerate(road.vehicles)}
         return self.state()
 
@@ -81,11 +93,17 @@ class HighwaySimulator:
         env.time += 1.0 / env.config["policy_frequency"]
         env._simulate(action)
         ego = env.vehicle
+        partner = None
+        if ego.crashed:
+            crashed = [v for v in env.road.vehicles if v is not ego and v.crashed]
+            nearest = min(crashed, key=lambda v: float(np.linalg.norm(v.position - ego.position)), default=None)
+            partner = None if nearest is None else self._ids.get(id(nearest))
         return StepResult(
             state=self.state(),
             collision=bool(ego.crashed),
             offroad=not bool(ego.on_road),
             info={"control_clipped": clipped},
+            collision_partner=partner,
         )
 
     def close(self) -> None:
@@ -100,7 +118,8 @@ class HighwaySimulator:
         return VehicleState(
             x=float(vehicle.position[0]), y=float(vehicle.position[1]),
             vx=float(vehicle.speed * math.cos(direction)), vy=float(vehicle.speed * math.sin(direction)),
-            heading=float(vehicle.heading), lane=int(vehicle.lane_index[2]),
+            heading=float(vehicle.heading),
+            lane=lane_index(float(vehicle.position[1]), self.scenario.lane_width, self.scenario.lanes),
             length=float(vehicle.LENGTH), width=float(vehicle.WIDTH), id=self._ids[id(vehicle)],
         )
 

@@ -96,6 +96,34 @@ class VectorisedRoad(Road):
             vehicles[i].handle_collisions(vehicles[j], dt)
 
 
+class ForwardOnly:
+    """Road mixin: after every simulation step no vehicle's speed is below zero.
+
+    Stock highway-env lets a vehicle's speed fall to ``Vehicle.MIN_SPEED`` = −40 m/s, so an IDM
+    vehicle stopped behind a closer leader rolls backwards (into whoever is behind it). Here a
+    braking command at standstill holds the vehicle at zero: the position of the next sub-step
+    uses the floored speed, so nothing moves backwards. The ego is always held; the background
+    vehicles too unless ``stock_reversing`` (highway-env's own behaviour).
+    """
+
+    ego = None  # the vehicle that never reverses, whatever ``stock_reversing`` says
+    stock_reversing: bool = False
+
+    def step(self, dt: float) -> None:
+        super().step(dt)
+        for vehicle in self.vehicles:
+            if vehicle.speed < 0.0 and (vehicle is self.ego or not self.stock_reversing):
+                vehicle.speed = 0.0
+
+
+class ForwardOnlyRoad(ForwardOnly, Road):
+    """highway-env's stock ``Road`` with :class:`ForwardOnly`."""
+
+
+class ForwardOnlyVectorisedRoad(ForwardOnly, VectorisedRoad):
+    """:class:`VectorisedRoad` with :class:`ForwardOnly`."""
+
+
 def _scan(lane: StraightLane, s: float, candidates: list):
     """highway-env's own leader/follower loop (``Road.neighbour_vehicles``) over ``candidates``."""
     s_front = s_rear = None

@@ -21,7 +21,12 @@ Collisions: SUMO only sees vehicles that overlap within one lane, so after every
 adapter also tests the ego's body against every nearby vehicle's (:func:`larl.geometry.bodies_overlap`,
 highway-env's separating-axis test), besides SUMO's own collision list (``--collision.mingap-factor
 0``, action ``warn`` so the simulation keeps running). Off-road = the ego's centre beyond the outer
-lane edges (highway-env's ``on_road``). Teleporting is disabled.
+lane edges (highway-env's ``on_road``). Teleporting is disabled. A collision's partner is the
+first vehicle found overlapping the ego (or SUMO's own collision record).
+
+Physics: the ego never drives backwards (its integrated speed is floored at zero after every
+sub-step, so a braking command at standstill holds it there; SUMO's own vehicles never reverse);
+``VehicleState.lane`` is the lane of the nearest centre for every vehicle, as in every adapter.
 
 Initial traffic is highway-env's exactly (:func:`larl.sims.placement.initial_traffic`): the same
 seed gives the same vehicles, lanes and speeds in both simulators; every vehicle is inserted at
@@ -43,7 +48,14 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from larl.config import VEHICLE_LENGTH, VEHICLE_WIDTH, ScenarioConfig, SumoConfig
+from larl.config import (
+    EGO_MAX_ACCELERATION,
+    EGO_MAX_DECELERATION,
+    VEHICLE_LENGTH,
+    VEHICLE_WIDTH,
+    ScenarioConfig,
+    SumoConfig,
+)
 from larl.geometry import bodies_overlap
 from larl.sims.base import ControlLimits
 from larl.sims.placement import PlacedVehicle, initial_traffic
@@ -83,7 +95,8 @@ def route_xml(traffic: list[PlacedVehicle], lanes: int, config: SumoConfig) -> s
                   f'laneChangeModel={quoteattr(config.lane_change_model)} length="{VEHICLE_LENGTH}" '
                   f'width="{VEHICLE_WIDTH}" maxSpeed="{EGO_MAX_SPEED}"/>')
     ego_type = (f'<vType id="ego" length="{VEHICLE_LENGTH}" width="{VEHICLE_WIDTH}" maxSpeed="{EGO_MAX_SPEED}" '
-                f'accel="{config.accel}" decel="{config.decel}" speedDev="0"/>')
+                f'accel="{EGO_MAX_ACCELERATION}" decel="{EGO_MAX_DECELERATION}" '
+                f'emergencyDecel="{EGO_MAX_DECELERATION}" speedDev="0"/>')
     route = f'<route id="r" edges={quoteattr(config.edge_id)}/>'
     rows = ["<routes>", f"    {background}", f"    {ego_type}", f"    {route}"]
     for index, vehicle in enumerate(traffic):
@@ -155,16 +168,19 @@ class SumoSimulator:
         if not self._running:
             raise RuntimeError("call reset() before step()")
         self._steering = clipped_s
-        collision = False
+        partner = None
         for _ in range(self.substeps):
             self._ego = integrate("bicycle-cog", self._ego, (clipped_a, clipped_s), self.config.step_length, 1,
                                   VEHICLE_LENGTH)
+            self._ego[2] = max(self._ego[2], 0.0)  # braking at standstill holds the ego: it never reverses
             self._place_ego()
             self.traci.simulationStep()
-            collision = collision or self._ego_collides()
+            if partner is None:
+                partner = self._collision_partner()
         state = self.state()
-        return StepResult(state=state, collision=collision, offroad=not state.on_road(),
-                          info={"control_clipped": clipped})
+        return StepResult(state=state, collision=partner is not None, offroad=not state.on_road(),
+                          info={"control_clipped": clipped},
+                          collision_partner=None if partner is None else int(partner))
 
     def close(self) -> None:
         global _owner
@@ -203,7 +219,7 @@ class SumoSimulator:
         x, y, speed, heading = self._ego
         half = VEHICLE_LENGTH / 2.0
         front_x, front_y = x + half * math.cos(heading), y + half * math.sin(heading)
-        self.traci.vehicle.setSpeed(EGO_ID, max(float(speed), 0.0))
+        self.traci.vehicle.setSpeed(EGO_ID, float(speed))
         self.traci.vehicle.moveToXY(EGO_ID, "", -1, front_x, self._y_left - front_y, math.degrees(heading) + 90.0,
                                     keepRoute=2)
 
@@ -222,25 +238,28 @@ class SumoSimulator:
         x = front_x - length / 2.0 * math.cos(heading)
         y = (self._y_left - front_y) - length / 2.0 * math.sin(heading)
         return VehicleState(x=x, y=y, vx=speed * math.cos(heading), vy=speed * math.sin(heading), heading=heading,
-                            lane=self.scenario.lanes - 1 - vehicle.getLaneIndex(vid), length=length,
+                            lane=lane_index(y, self.scenario.lane_width, self.scenario.lanes), length=length,
                             width=vehicle.getWidth(vid), id=int(vid))
 
     def _others(self) -> tuple[VehicleState, ...]:
         return tuple(self._vehicle_state(vid) for vid in self.traci.vehicle.getIDList() if vid != EGO_ID)
 
-    def _ego_collides(self) -> bool:
-        if EGO_ID in self.traci.simulation.getCollidingVehiclesIDList():
-            return True
+    def _collision_partner(self) -> str | None:
+        """The id of a vehicle the ego collides with after this SUMO step, or None."""
+        for collision in self.traci.simulation.getCollisions():
+            if EGO_ID in (collision.collider, collision.victim):
+                return collision.victim if collision.collider == EGO_ID else collision.collider
         ego = self._ego_state()
-        reach = 2.0 * VEHICLE_LENGTH  # farther front bumpers cannot belong to an overlapping body
         for vid in self.traci.vehicle.getIDList():
             if vid == EGO_ID:
                 continue
+            # a front bumper farther than both lengths cannot belong to a body overlapping the ego's
+            reach = VEHICLE_LENGTH + self.traci.vehicle.getLength(vid)
             front_x, front_y = self.traci.vehicle.getPosition(vid)
             if abs(front_x - ego.x) < reach and abs(self._y_left - front_y - ego.y) < reach:
                 if bodies_overlap(ego, self._vehicle_state(vid)):
-                    return True
-        return False
+                    return vid
+        return None
 
     def state(self) -> TrafficState:
         """The current scene as a ``TrafficState`` (target lane = the ego's lane)."""

@@ -1,0 +1,54 @@
+"""The failure taxonomy on hand-made step logs with known answers."""
+
+from __future__ import annotations
+
+import pytest
+
+from larl.taxonomy import CLASSES, classify
+from tests.test_metrics import DT, step
+
+
+def contact(dx: float, dy: float, vy: float = 0.0, length: float = 5.0) -> dict:
+    """The collision geometry of a 5 m × 2 m ego with a partner at (dx, dy) of ``length`` × 2 m."""
+    return {"id": 7, "dx": dx, "dy": dy, "vx": 20.0, "vy": vy, "heading": 0.0, "length": length, "width": 2.0,
+            "overlap_x": (5.0 + length) / 2 - abs(dx), "overlap_y": 2.0 - abs(dy)}
+
+
+def track(last: dict, steps: int = 40) -> list[dict]:
+    return [step(k) for k in range(steps - 1)] + [step(steps - 1, **last)]
+
+
+@pytest.mark.parametrize("last,survivable,expected", [
+    ({"collision": True, "collision_with": contact(4.9, 0.1)}, True, "ego rear-ends its leader"),
+    ({"collision": True, "collision_with": contact(9.9, -0.3, length=15.0)}, True, "ego rear-ends its leader"),
+    ({"collision": True, "collision_with": contact(-4.9, 0.0)}, True, "ego rear-ended"),
+    ({"collision": True, "changing": True, "collision_with": contact(2.0, -1.9)}, True,
+     "side-swipe during an ego change"),
+    ({"collision": True, "collision_with": contact(3.0, -1.8, vy=1.2)}, True, "cut-in by another vehicle"),
+    ({"collision": True, "collision_with": contact(1.0, 1.9)}, True, "other"),
+    ({"collision": True, "collision_with": None}, True, "other"),
+    ({"unsolvable": True}, True, "unsolvable"),
+    ({"offroad": True}, True, "off-road"),
+])
+def test_each_failure_gets_its_class(last, survivable, expected):
+    assert classify(track(last), survivable, DT) == expected
+    assert expected in CLASSES
+
+
+def test_spawn_conflict_only_on_an_unsurvivable_seed_within_the_oracle_horizon():
+    early = track({"collision": True, "collision_with": contact(4.9, 0.0)}, steps=5)
+    assert classify(early, False, DT) == "spawn conflict"
+    assert classify(early, True, DT) == "ego rear-ends its leader"
+    late = track({"collision": True, "collision_with": contact(4.9, 0.0)}, steps=100)
+    assert classify(late, False, DT) == "ego rear-ends its leader"
+
+
+def test_success_has_no_class_and_offroad_can_be_allowed():
+    assert classify(track({}), True, DT) is None
+    assert classify(track({"offroad": True}), True, DT, offroad_fails=False) is None
+
+
+def test_the_stored_column_layout_is_classified_like_the_records():
+    records = track({"collision": True, "collision_with": contact(-4.9, 0.0)})
+    columns = {key: [r[key] for r in records] for key in records[0]}
+    assert classify(columns, True, DT) == classify(records, True, DT) == "ego rear-ended"
