@@ -263,7 +263,9 @@ class PlannerConfig:
     # clipped to what cars do; constant velocity alone reacts ~1 s late to a braking leader.
     obstacle_accel_min: float = -10.0  # [m/s²]
     obstacle_accel_max: float = 4.0  # [m/s²]
-    n_leaders: int = 2  # longitudinal barrier slots: ego-lane and target-lane leader
+    # [choice] longitudinal barrier slots: the two nearest vehicles ahead in the ego's lane (the second
+    # is a slower vehicle hidden behind the leader, revealed by a cut-out) and the target lane's nearest
+    n_leaders: int = 3
     n_lateral: int = 4  # lateral barrier slots: nearest vehicles in adjacent lanes
     lane_reached_tol: float = LANE_REACHED_TOL  # [m] a lane change ends when |y − y_target| is below this
     # [choice] the planner aborts a lane change (returns to the origin lane) when continuing needs

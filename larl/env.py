@@ -23,6 +23,7 @@ from larl.config import EnvConfig, ObservationConfig, PlannerConfig, RewardConfi
 from larl.planner.mpc_dcbf import MPCDCBFPlanner
 from larl.planner.reference import ReferenceTracker
 from larl.reward import larl_components, larl_reward, longitudinal_gap_ttc, n_env, simple_components, simple_reward
+from larl.scene import Scene
 from larl.sims import make_simulator
 from larl.state import TrafficState, encode, observation_size
 from larl.step_log import collision_geometry, neighbours
@@ -71,6 +72,15 @@ class LARLEnv(gym.Env):
         self.planner.reset()
         self._steps, self._prev_accel = 0, 0.0
         return self._observe(), {"seed": sim_seed, "n_env": self.n_env}
+
+    def reset_scene(self, scene: Scene) -> tuple[np.ndarray, dict]:
+        """Start an episode with exactly ``scene``'s scripted actors (:mod:`larl.scene`)."""
+        super().reset(seed=0)
+        self.state = self.sim.reset_scene(scene)
+        self.tracker.reset(self.state)
+        self.planner.reset()
+        self._steps, self._prev_accel = 0, 0.0
+        return self._observe(), {"scene": scene.name, "n_env": self.n_env}
 
     def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
         if self.state is None:

@@ -19,7 +19,9 @@ simulator, decider, planner variant and the checkpoint's training reward); for e
 - ``cross_sim``: success rate per scenario and method in highway-env and SUMO, the difference,
   and each rate's 95 % CI, over the tracks run in both (paired: the same seeds, the same initial
   traffic);
-- ``taxonomy_<sim>``: every failed track's class (:mod:`larl.taxonomy`) per method and scenario.
+- ``taxonomy_<sim>``: every failed track's class (:mod:`larl.taxonomy`) per method and scenario;
+- ``before_after``: success rates before the safety layer (metrics version 1, extracted from git
+  by :mod:`larl.before_after`) and now, paired over the tracks in both.
 
 Every run must carry the current metrics version (:data:`larl.metrics.METRICS_VERSION`): the
 report refuses to mix versions and names the runs to redo or remove.
@@ -40,6 +42,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from larl.before_after import BEFORE_FILE  # noqa: E402
 from larl.benchmarks.common import README  # noqa: E402
 from larl.evaluate import RUNS, read_run  # noqa: E402
 from larl.metrics import METRICS_VERSION, summarise_tracks  # noqa: E402
@@ -209,6 +212,27 @@ def cross_sim_table(tracks: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def before_after_table(tracks: pd.DataFrame, before_file: Path = BEFORE_FILE) -> pd.DataFrame:
+    """Success rate per simulator, method and scenario before the safety layer and now, over the
+    tracks (seeds) present in both."""
+    if not before_file.is_file():
+        return pd.DataFrame()
+    before = pd.read_csv(before_file, keep_default_na=False)
+    before["method"] = [method_label({"decider": r.decider, "planner_variant": r.planner_variant,
+                                      "checkpoint_training": {"reward": r.training_reward}})
+                        for r in before.itertuples()]
+    keys = ["sim", "method", "scenario", "index"]
+    paired = tracks[keys + ["success"]].merge(before[keys + ["success"]], on=keys, suffixes=("", "_before"))
+    rows = []
+    order = {s: i for i, s in enumerate(s for p in get_protocol("all") for s in p.scenarios)}
+    for (sim, method, scenario), g in sorted(paired.groupby(["sim", "method", "scenario"]),
+                                             key=lambda item: (item[0][0], item[0][1], order.get(item[0][2], 99))):
+        was, now = 100 * g["success_before"].astype(bool).mean(), 100 * g["success"].astype(bool).mean()
+        rows.append({"Simulator": sim, "Method": method, "Scenario": scenario, "Paired tracks": len(g),
+                     "S.R. before [%]": f"{was:.1f}", "S.R. now [%]": f"{now:.1f}", "Change [pp]": f"{now - was:+.1f}"})
+    return pd.DataFrame(rows)
+
+
 def taxonomy_table(tracks: pd.DataFrame, scenarios: list[str]) -> pd.DataFrame:
     """Per method and scenario: tracks, failures, and the failures of each class."""
     rows = []
@@ -236,6 +260,10 @@ def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, s
     if not cross.empty:
         lines += write_table("cross_sim", cross, "Cross-simulator success rates (same seeds, same initial traffic)",
                              out) + [""]
+    changes = before_after_table(tracks)
+    if not changes.empty:
+        lines += write_table("before_after", changes, "Before and after the safety layer (paired over the same "
+                             "seeds; before = metrics version 1, `python -m larl.before_after`)", out) + [""]
     three, hard = list(DENSITY_LABELS), list(SETTING_LABELS)
     for sim in dict.fromkeys(agg["sim"]):
         a, t = agg[agg["sim"] == sim], tracks[tracks["sim"] == sim]

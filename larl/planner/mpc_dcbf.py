@@ -333,17 +333,21 @@ class MPCDCBFPlanner:
         return x_bar, np.zeros((n, NU))
 
     def leaders(self, state: TrafficState, ref: Reference) -> list[VehicleState]:
-        """The longitudinal barriers' vehicles: the nearest vehicle ahead occupying the ego's lane,
-        then the target lane's (bodies, not centres: a straddling vehicle occupies both lanes, and
-        one whose lateral motion brings it into a lane within ``cut_in_horizon`` already counts)."""
-        lane = state.lane_of(state.ego.y)
-        lanes = [lane] + ([ref.target_lane] if ref.target_lane != lane else [])
-        found: list[VehicleState] = []
-        for lane in lanes[:self.config.n_leaders]:
-            leader = state.leader(lane, occupancy=True, horizon=self.config.cut_in_horizon)
-            if leader is not None and leader not in found:
-                found.append(leader)
-        return found
+        """The longitudinal barriers' vehicles: the two nearest vehicles ahead occupying the ego's
+        lane, then the target lane's nearest, at most ``n_leaders``. Lanes are occupied by bodies,
+        not centres: a straddling vehicle occupies both lanes, and one whose lateral motion brings
+        it into a lane within ``cut_in_horizon`` already counts."""
+        ego, horizon = state.ego, self.config.cut_in_horizon
+        lane = state.lane_of(ego.y)
+
+        def ahead(in_lane: int) -> list[VehicleState]:
+            return sorted((v for v in state.others if v.x > ego.x and in_lane in state.lanes_occupied(v, horizon)),
+                          key=lambda v: (v.x, v.id))
+
+        found = ahead(lane)[:2]
+        if ref.target_lane != lane:
+            found += [v for v in ahead(ref.target_lane) if v not in found][:1]
+        return found[:self.config.n_leaders]
 
     def parameters(self, state: TrafficState, ref: Reference) -> tuple[np.ndarray, int, int]:
         """Parameter vector p for ``state``; also returns the counts of active barriers."""

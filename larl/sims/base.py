@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from larl.config import ScenarioConfig
+from larl.scene import Scene
 from larl.state import Control, StepResult, TrafficState
 
 
@@ -17,6 +18,9 @@ class Simulator(Protocol):
 
     def reset(self, seed: int | None = None) -> TrafficState:
         """Start a new episode and return its first state."""
+
+    def reset_scene(self, scene: Scene) -> TrafficState:
+        """Start an episode with exactly ``scene``'s actors (:mod:`larl.scene`) and return its first state."""
 
     def step(self, control: Control) -> StepResult:
         """Apply ``control`` for one control step Δt = 1/policy_frequency and report the outcome."""

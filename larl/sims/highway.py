@@ -31,8 +31,34 @@ import math
 import numpy as np
 
 from larl.config import ScenarioConfig
+from larl.scene import Scene
 from larl.sims.base import ControlLimits
 from larl.state import Control, StepResult, TrafficState, VehicleState, lane_index
+
+
+def _scripted_vehicle(road, scene: Scene, k: int):
+    """A highway-env ``Vehicle`` that moves along actor ``k``'s script (:class:`larl.scene.ScriptedMotion`)."""
+    from highway_env.vehicle.kinematics import Vehicle
+
+    class ScriptedVehicle(Vehicle):
+        def __init__(self) -> None:
+            start = scene.vehicle_state(k, 0.0)
+            super().__init__(road, np.array([start.x, start.y]), start.heading, start.speed)
+            self.LENGTH, self.WIDTH = scene.actors[k].length, scene.actors[k].width
+            self.diagonal = math.hypot(self.LENGTH, self.WIDTH)
+            self.clock = 0.0  # [s] scene time
+
+        def act(self, action=None) -> None:  # scripted: reacts to nothing
+            pass
+
+        def step(self, dt: float) -> None:
+            self.clock += dt
+            x, y, vx, vy, heading = scene.motions[k].at(self.clock)
+            self.position = np.array([x, y])
+            self.heading, self.speed = heading, math.hypot(vx, vy)
+            self.on_state_update()
+
+    return ScriptedVehicle()
 
 
 def _normalise(value: float, low: float, high: float) -> float:
@@ -80,6 +106,23 @@ class HighwaySimulator:
         road.__class__ = ForwardOnlyVectorisedRoad if self.vectorised_road else ForwardOnlyRoad
         road.ego, road.stock_reversing = self.env.unwrapped.vehicle, self.stock_reversing
         self._ids = {id(v): i for i, v in enumerate(road.vehicles)}
+        return self.state()
+
+    def reset_scene(self, scene: Scene) -> TrafficState:
+        """Start an episode with exactly ``scene``'s actors (highway-env ``Vehicle`` objects that
+        follow their scripts and react to nothing) and the ego at its initial state."""
+        if scene.lanes != self.scenario.lanes or scene.lane_width != self.scenario.lane_width:
+            raise ValueError(f"scene {scene.name!r} needs {scene.lanes} lanes of {scene.lane_width} m; this "
+                             f"highway-env simulator runs {self.scenario.lanes} of {self.scenario.lane_width} m")
+        self.reset(seed=0)
+        env = self.env.unwrapped
+        ego = env.vehicle
+        ego.position = np.array([scene.ego.x, scene.ego.lane * scene.lane_width], dtype=float)
+        ego.heading, ego.speed = 0.0, scene.ego.speed
+        ego.on_state_update()
+        actors = [_scripted_vehicle(env.road, scene, k) for k in range(len(scene.actors))]
+        env.road.vehicles = [ego, *actors]
+        self._ids = {id(v): i for i, v in enumerate(env.road.vehicles)}
         return self.state()
 
     def step(self, control: Control) -> StepResult:

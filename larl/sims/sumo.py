@@ -57,6 +57,7 @@ from larl.config import (
     SumoConfig,
 )
 from larl.geometry import bodies_overlap
+from larl.scene import Scene
 from larl.sims.base import ControlLimits
 from larl.sims.placement import PlacedVehicle, initial_traffic
 from larl.state import Control, StepResult, TrafficState, VehicleState, lane_index
@@ -87,6 +88,19 @@ def network_path(lanes: int, directory: Path = NETWORK_DIR) -> Path:
     return path
 
 
+def _vehicle_row(vid: str, vtype: str, sumo_lane: int, centre_x: float, length: float, speed: float,
+                 extra: str = "") -> str:
+    """One ``<vehicle>`` departing at t = 0 with its centre at ``centre_x`` [m] (SUMO: front bumper)."""
+    return (f'    <vehicle id="{vid}" type="{vtype}" route="r" depart="0" departLane="{sumo_lane}" '
+            f'departPos="{centre_x + length / 2.0!r}" departSpeed="{speed!r}"{extra} insertionChecks="none"/>')
+
+
+def _ego_type() -> str:
+    return (f'<vType id="ego" length="{VEHICLE_LENGTH}" width="{VEHICLE_WIDTH}" maxSpeed="{EGO_MAX_SPEED}" '
+            f'accel="{EGO_MAX_ACCELERATION}" decel="{EGO_MAX_DECELERATION}" '
+            f'emergencyDecel="{EGO_MAX_DECELERATION}" speedDev="0"/>')
+
+
 def route_xml(traffic: list[PlacedVehicle], lanes: int, config: SumoConfig) -> str:
     """The episode's vehicle types and vehicles (ego first), all departing at t = 0."""
     background = (f'<vType id="background" carFollowModel="IDM" accel="{config.accel}" decel="{config.decel}" '
@@ -94,18 +108,29 @@ def route_xml(traffic: list[PlacedVehicle], lanes: int, config: SumoConfig) -> s
                   f'emergencyDecel="{config.emergency_decel}" sigma="{config.sigma}" speedDev="0" '
                   f'laneChangeModel={quoteattr(config.lane_change_model)} length="{VEHICLE_LENGTH}" '
                   f'width="{VEHICLE_WIDTH}" maxSpeed="{EGO_MAX_SPEED}"/>')
-    ego_type = (f'<vType id="ego" length="{VEHICLE_LENGTH}" width="{VEHICLE_WIDTH}" maxSpeed="{EGO_MAX_SPEED}" '
-                f'accel="{EGO_MAX_ACCELERATION}" decel="{EGO_MAX_DECELERATION}" '
-                f'emergencyDecel="{EGO_MAX_DECELERATION}" speedDev="0"/>')
     route = f'<route id="r" edges={quoteattr(config.edge_id)}/>'
-    rows = ["<routes>", f"    {background}", f"    {ego_type}", f"    {route}"]
+    rows = ["<routes>", f"    {background}", f"    {_ego_type()}", f"    {route}"]
     for index, vehicle in enumerate(traffic):
         vid, vtype = (EGO_ID, "ego") if index == 0 else (str(index), "background")
         speed_factor = "" if index == 0 else f' speedFactor="{vehicle.speed / config.lane_speed_limit!r}"'
-        rows.append(f'    <vehicle id="{vid}" type="{vtype}" route="r" depart="0" '
-                    f'departLane="{lanes - 1 - vehicle.lane}" '
-                    f'departPos="{vehicle.x + VEHICLE_LENGTH / 2.0!r}" departSpeed="{vehicle.speed!r}"{speed_factor} '
-                    'insertionChecks="none"/>')
+        rows.append(_vehicle_row(vid, vtype, lanes - 1 - vehicle.lane, vehicle.x, VEHICLE_LENGTH, vehicle.speed,
+                                 speed_factor))
+    rows.append("</routes>")
+    return "\n".join(rows) + "\n"
+
+
+def scene_route_xml(scene: Scene, config: SumoConfig) -> str:
+    """A scene's ego and scripted actors (one vehicle type each, for its size), departing at t = 0."""
+    rows = ["<routes>", f"    {_ego_type()}", f'    <route id="r" edges={quoteattr(config.edge_id)}/>']
+    for k, actor in enumerate(scene.actors, start=1):
+        # speedFactor 2: SUMO refuses a departure above the lane's limit; scripts may exceed it
+        rows.append(f'    <vType id="actor{k}" length="{actor.length!r}" width="{actor.width!r}" '
+                    f'maxSpeed="{EGO_MAX_SPEED}" speedFactor="2" speedDev="0"/>')
+    ego = scene.ego
+    rows.append(_vehicle_row(EGO_ID, "ego", scene.lanes - 1 - ego.lane, ego.x, ego.length, ego.speed))
+    for k, actor in enumerate(scene.actors, start=1):
+        rows.append(_vehicle_row(str(k), f"actor{k}", scene.lanes - 1 - actor.lane, actor.x, actor.length,
+                                 actor.speed))
     rows.append("</routes>")
     return "\n".join(rows) + "\n"
 
@@ -133,6 +158,7 @@ class SumoSimulator:
         self._steering = 0.0
         self._time_origin = 0.0
         self._y_left = 0.0
+        self._scene: Scene | None = None  # the scripted scene of this episode (None: random traffic)
 
     # ------------------------------------------------------------------ protocol
     def reset(self, seed: int | None = None) -> TrafficState:
@@ -140,8 +166,28 @@ class SumoSimulator:
         if seed is None:
             seed = int(np.random.SeedSequence().entropy % (2**31 - 1))
         traffic = initial_traffic(self.scenario, int(seed))
+        self._scene = None
         self._routes.write_text(route_xml(traffic, self.scenario.lanes, self.config))
-        args = ["-n", str(self.network), "-r", str(self._routes), "--seed", str(int(seed)),
+        ego = traffic[0]
+        return self._start_episode(int(seed), len(traffic), (ego.x, ego.lane, ego.speed))
+
+    def reset_scene(self, scene: Scene) -> TrafficState:
+        """Start an episode with exactly ``scene``'s actors, moved along their scripts."""
+        if scene.lanes != self.scenario.lanes or not math.isclose(scene.lane_width, self.scenario.lane_width):
+            raise ValueError(f"scene {scene.name!r} needs {scene.lanes} lanes of {scene.lane_width} m; this SUMO "
+                             f"simulator runs {self.scenario.lanes} of {self.scenario.lane_width} m")
+        self._scene = scene
+        self._routes.write_text(scene_route_xml(scene, self.config))
+        state = self._start_episode(0, 1 + len(scene.actors), (scene.ego.x, scene.ego.lane, scene.ego.speed))
+        for k in range(1, 1 + len(scene.actors)):
+            self.traci.vehicle.setSpeedMode(str(k), 0)
+            self.traci.vehicle.setLaneChangeMode(str(k), 0)
+        self._place_actors(0.0)
+        return state
+
+    def _start_episode(self, seed: int, vehicles: int, ego: tuple[float, int, float]) -> TrafficState:
+        """Load the written routes, check every vehicle is in, and take the ego (x [m], lane, speed)."""
+        args = ["-n", str(self.network), "-r", str(self._routes), "--seed", str(seed),
                 "--step-length", repr(self.config.step_length),
                 "--collision.mingap-factor", "0", "--collision.action", "warn", "--collision.check-junctions", "true",
                 "--time-to-teleport", "-1", "--lanechange.duration", repr(self.config.lane_change_duration),
@@ -150,15 +196,15 @@ class SumoSimulator:
         self._start(args)
         traci = self.traci
         traci.simulationStep()  # inserts every vehicle at its depart position
-        missing = {EGO_ID, *map(str, range(1, len(traffic)))} - set(traci.vehicle.getIDList())
+        missing = {EGO_ID, *map(str, range(1, vehicles))} - set(traci.vehicle.getIDList())
         if missing:
-            raise RuntimeError(f"SUMO did not insert {len(missing)} of {len(traffic)} vehicles "
+            raise RuntimeError(f"SUMO did not insert {len(missing)} of {vehicles} vehicles "
                                f"(e.g. {sorted(missing)[:5]}); the scenario cannot start as placed")
         traci.vehicle.setSpeedMode(EGO_ID, 0)
         traci.vehicle.setLaneChangeMode(EGO_ID, 0)
         self._check_network()
-        ego = traffic[0]
-        self._ego = np.array([ego.x, ego.lane * self.scenario.lane_width, ego.speed, 0.0])
+        x, lane, speed = ego
+        self._ego = np.array([x, lane * self.scenario.lane_width, speed, 0.0])
         self._steering = 0.0
         self._time_origin = traci.simulation.getTime()
         return self.state()
@@ -174,6 +220,8 @@ class SumoSimulator:
                                   VEHICLE_LENGTH)
             self._ego[2] = max(self._ego[2], 0.0)  # braking at standstill holds the ego: it never reverses
             self._place_ego()
+            if self._scene is not None:
+                self._place_actors(self.traci.simulation.getTime() + self.config.step_length - self._time_origin)
             self.traci.simulationStep()
             if partner is None:
                 partner = self._collision_partner()
@@ -222,6 +270,16 @@ class SumoSimulator:
         self.traci.vehicle.setSpeed(EGO_ID, float(speed))
         self.traci.vehicle.moveToXY(EGO_ID, "", -1, front_x, self._y_left - front_y, math.degrees(heading) + 90.0,
                                     keepRoute=2)
+
+    def _place_actors(self, t: float) -> None:
+        """Move the scene's scripted actors to their poses at scene time ``t`` [s]."""
+        for k, motion in enumerate(self._scene.motions, start=1):
+            x, y, vx, vy, heading = motion.at(t)
+            half = self._scene.actors[k - 1].length / 2.0
+            front_x, front_y = x + half * math.cos(heading), y + half * math.sin(heading)
+            self.traci.vehicle.setSpeed(str(k), math.hypot(vx, vy))
+            self.traci.vehicle.moveToXY(str(k), "", -1, front_x, self._y_left - front_y, math.degrees(heading) + 90.0,
+                                        keepRoute=2)
 
     def _ego_state(self) -> VehicleState:
         x, y, speed, heading = (float(v) for v in self._ego)
