@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 
 .PHONY: setup test lint bench bench-core bench-policy bench-sims bench-eval sumo-networks eval-sumo eval-highway eval-cross \
-	eval-ablation report
+	eval-ablation eval-safety report
 
 setup:
 	$(PYTHON) -m venv $(VENV)
@@ -65,6 +65,14 @@ eval-ablation:  # LA-RL with the less-slack planner, and trained with the simple
 	for s in highway sumo; do $(EVAL_LARL) --sim $$s --planner less-slack --protocol challenging || exit 1; done
 	for s in highway sumo; do $(EVAL_LARL) --sim $$s --checkpoint $(SIMPLE_REWARD_CHECKPOINT) \
 		--protocol challenging || exit 1; done
+	$(PY) -m larl.report
+
+# the scripted safety suite (cut-in, lead braking, stationary, cut-out, long vehicles) for the planner-only
+# deciders in both simulators; SAFETY_DECIDERS="keep rule larl" adds LA-RL
+SAFETY_DECIDERS ?= $(RULE_DECIDERS)
+eval-safety:
+	for s in highway sumo; do for d in $(SAFETY_DECIDERS); do \
+		$(PY) -m larl.safety_suite --sim $$s --decider $$d || exit 1; done; done
 	$(PY) -m larl.report
 
 report:

@@ -20,6 +20,9 @@ simulator, decider, planner variant and the checkpoint's training reward); for e
   and each rate's 95 % CI, over the tracks run in both (paired: the same seeds, the same initial
   traffic);
 - ``taxonomy_<sim>``: every failed track's class (:mod:`larl.taxonomy`) per method and scenario;
+- ``safety_suite``: the scripted safety cases (:mod:`larl.safety_suite`) per simulator, decider
+  and family: cases, those the oracle calls avoidable in lane, collisions in those and in the
+  others;
 - ``before_after``: success rates before the safety layer (metrics version 1, extracted from git
   by :mod:`larl.before_after`) and now, paired over the tracks in both.
 
@@ -47,6 +50,7 @@ from larl.benchmarks.common import README  # noqa: E402
 from larl.evaluate import RUNS, read_run  # noqa: E402
 from larl.metrics import METRICS_VERSION, summarise_tracks  # noqa: E402
 from larl.protocols import get_protocol  # noqa: E402
+from larl.safety_suite import SAFETY_DIR  # noqa: E402
 from larl.taxonomy import CLASSES  # noqa: E402
 
 REPORT = RUNS.parent / "report"
@@ -233,17 +237,44 @@ def before_after_table(tracks: pd.DataFrame, before_file: Path = BEFORE_FILE) ->
     return pd.DataFrame(rows)
 
 
-def taxonomy_table(tracks: pd.DataFrame, scenarios: list[str]) -> pd.DataFrame:
-    """Per method and scenario: tracks, failures, and the failures of each class."""
+def safety_table(directory: Path = SAFETY_DIR) -> pd.DataFrame:
+    """Per simulator, decider and family of the safety suite: cases, the oracle's avoidable ones,
+    and collisions in the avoidable and in the unavoidable cases."""
+    files = sorted(Path(directory).glob("*.csv"))
+    if not files:
+        return pd.DataFrame()
+    cases = pd.concat([pd.read_csv(f) for f in files])
+    rows = []
+    for (sim, decider, family), g in cases.groupby(["sim", "decider", "family"], sort=False):
+        avoid = g[g["oracle_avoidable"]]
+        rows.append({"Simulator": sim, "Decider": DECIDER_LABELS.get(decider, decider), "Family": family,
+                     "Cases": len(g), "Avoidable in lane (oracle)": len(avoid),
+                     "Collisions, avoidable": int(avoid["collision"].sum()),
+                     "Collisions, unavoidable": int(g[~g["oracle_avoidable"]]["collision"].sum()),
+                     "Unsolvable steps": int(g["unsolvable_steps"].sum())})
+    return pd.DataFrame(rows)
+
+
+EARLY_FAILURE = 2.0  # [s] a failure this early on a survivable spawn would be the planner's, not the spawn's
+
+
+def taxonomy_table(tracks: pd.DataFrame, scenarios: list[str], dt: float = 0.2) -> pd.DataFrame:
+    """Per method and scenario: tracks, failures and the failures of each class, with the physics
+    checks beside them (tracks where any vehicle reversed, unsolvable steps, and survivable spawns
+    that failed within ``EARLY_FAILURE``)."""
     rows = []
     order = {s: i for i, s in enumerate(scenarios)}
     for (method, scenario), g in sorted(tracks.groupby(["method", "scenario"]),
                                         key=lambda item: (item[0][0], order.get(item[0][1], len(order)))):
         failed = g[~g["success"]]
         counts = failed["failure_class"].value_counts()
+        survivable = g["spawn_survivable"].astype(bool)
+        early = (~g["success"]) & survivable & (g["success_steps"] * dt <= EARLY_FAILURE)
         rows.append({"Method": method, "Scenario": scenario, "Tracks": len(g),
-                     "Unsurvivable seeds": int((~g["spawn_survivable"].astype(bool)).sum()), "Failed": len(failed),
-                     **{name: int(counts.get(name, 0)) for name in CLASSES}})
+                     "Unsurvivable seeds": int((~survivable).sum()), "Failed": len(failed),
+                     **{name: int(counts.get(name, 0)) for name in CLASSES},
+                     "Reversing tracks": int(g["reversing"].sum()), "Unsolvable steps": int(g["unsolvable_steps"].sum()),
+                     f"Survivable, failed ≤ {EARLY_FAILURE:g} s": int(early.sum())})
     return pd.DataFrame(rows)
 
 
@@ -260,7 +291,11 @@ def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, s
     if not cross.empty:
         lines += write_table("cross_sim", cross, "Cross-simulator success rates (same seeds, same initial traffic)",
                              out) + [""]
-    changes = before_after_table(tracks)
+    safety = safety_table(Path(runs).parent / SAFETY_DIR.name)
+    if not safety.empty:
+        lines += write_table("safety_suite", safety, "Safety suite: scripted cases per family (`make eval-safety`, "
+                             "`larl.safety_suite`)", out) + [""]
+    changes = before_after_table(tracks, Path(runs).parent / BEFORE_FILE.name)
     if not changes.empty:
         lines += write_table("before_after", changes, "Before and after the safety layer (paired over the same "
                              "seeds; before = metrics version 1, `python -m larl.before_after`)", out) + [""]

@@ -181,9 +181,8 @@ def avoidable(case: Case, planner: PlannerConfig) -> bool:
 # ------------------------------------------------------------------------------------------- driving
 def run_case(env, decider, case: Case) -> dict:
     """Drive ``case`` with ``decider`` in ``env`` (a :class:`larl.env.LARLEnv` of CASE_DURATION)."""
-    from larl.taxonomy import classify
-
     from larl.metrics import step_record
+    from larl.taxonomy import classify
 
     obs, _ = env.reset_scene(case.scene)
     steps, min_gap = [], math.inf

@@ -118,17 +118,17 @@ class ScriptedMotion:
     """An actor's scripted trajectory: pose (x, y, vx, vy, heading) at any time in [0, duration]."""
 
     def __init__(self, actor: Actor, lane_width: float, duration: float) -> None:
-        times = np.arange(0.0, duration + 2 * MOTION_STEP, MOTION_STEP)
+        times = np.arange(int(math.ceil(duration / MOTION_STEP)) + 2) * MOTION_STEP
         speed = np.empty_like(times)
         changes = sorted((e for e in actor.events if isinstance(e, SpeedChange)), key=lambda e: e.t)
         v, active = actor.speed, None
         for k, t in enumerate(times):
-            while changes and changes[0].t <= t:
+            speed[k] = v  # the speed at t_k; the change active at t_k moves it over [t_k, t_k+1]
+            while changes and changes[0].t < t + MOTION_STEP / 2:  # the grid point nearest the event
                 active = changes.pop(0)
             if active is not None:
                 step = active.rate * MOTION_STEP
                 v = min(v + step, active.to_speed) if v < active.to_speed else max(v - step, active.to_speed)
-            speed[k] = v
         self.times, self.speed = times, speed
         self.x = actor.x + np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * MOTION_STEP)])
         self.y0 = actor.lane * lane_width

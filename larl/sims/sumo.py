@@ -242,6 +242,11 @@ class SumoSimulator:
     def _start(self, args: list[str]) -> None:
         global _owner
         if self._running:
+            # vehicles moved by moveToXY survive a load in libsumo's registry and block the next
+            # episode's vehicles of the same id: remove them (one step) first
+            for vid in self.traci.vehicle.getIDList():
+                self.traci.vehicle.remove(vid)
+            self.traci.simulationStep()
             self.traci.load(args)
             return
         holder = _owner() if _owner is not None else None
