@@ -273,7 +273,8 @@ def taxonomy_table(tracks: pd.DataFrame, scenarios: list[str], dt: float = 0.2) 
         rows.append({"Method": method, "Scenario": scenario, "Tracks": len(g),
                      "Unsurvivable seeds": int((~survivable).sum()), "Failed": len(failed),
                      **{name: int(counts.get(name, 0)) for name in CLASSES},
-                     "Reversing tracks": int(g["reversing"].sum()), "Unsolvable steps": int(g["unsolvable_steps"].sum()),
+                     "Reversing tracks": int(g["reversing"].sum()),
+                     "Unsolvable steps": int(g["unsolvable_steps"].sum()),
                      f"Survivable, failed ≤ {EARLY_FAILURE:g} s": int(early.sum())})
     return pd.DataFrame(rows)
 
