@@ -17,19 +17,20 @@ LANE_WIDTH = 4.0  # [m]  highway-env's StraightLane.DEFAULT_WIDTH
 # [choice] a lane change is complete when the ego's centre is within this of the target lane's
 # centre [m]; farther, a change is under way (TrafficState.changing)
 LANE_REACHED_TOL = 0.3
+CONTROL_STEP = 0.2  # Δt [s]: decisions and controls at 5 Hz (Table I)
 
 # --- the ego's braking authority (the planner and both simulators use these) -------------------
-# A passenger car with ABS on dry asphalt stops at 8-9 m/s² (Greibe, "Braking distance, friction
-# and behaviour", Trafitec 2007: ~9 m/s² measured on modern cars); UN Regulation No. 13-H requires
-# a mean fully developed deceleration of at least 6.43 m/s² from a service brake. 8 m/s² (0.82 g)
-# is a modern car on a dry road, with a margin below the measured best.
+# Emergency stops of ABS-equipped passenger cars on dry asphalt reach 8-9 m/s² (e.g. Greibe,
+# "Braking distance, friction and behaviour", Trafitec 2007); UN Regulation No. 13-H requires a
+# service brake to reach a mean fully developed deceleration of at least 6.43 m/s². 8 m/s²
+# (0.82 g) is a modern car on a dry road, with a margin below the best measured.
 EGO_MAX_DECELERATION = 8.0  # [m/s²]
 EGO_MAX_ACCELERATION = 3.0  # [m/s²] highway-env's IDM comfort acceleration, also the ego's a_max
-# Hydraulic brakes with brake assist build up full deceleration in ~0.2 s (Bosch Automotive
-# Handbook's brake response and build-up times sum to 0.2-0.3 s); a rate that lets the command
-# swing over the whole input range [a_min, a_max] within one 0.2-s control step (55 m/s³) never
-# binds before the brakes themselves do.
-EGO_BRAKE_BUILDUP_RATE = (EGO_MAX_ACCELERATION + EGO_MAX_DECELERATION) / 0.2  # [m/s³]
+# Hydraulic brakes with brake assist reach full deceleration within ~0.2-0.3 s of the command
+# (brake response plus build-up time, e.g. the Bosch Automotive Handbook). The rate bound lets the
+# command swing over the whole input range [a_min, a_max] within one 0.2-s control step
+# (55 m/s³), so it never binds before the brakes themselves would.
+EGO_BRAKE_BUILDUP_RATE = (EGO_MAX_ACCELERATION + EGO_MAX_DECELERATION) / CONTROL_STEP  # [m/s³]
 
 # --- the three lateral actions (Section IV-B) -------------------------------------------------
 ACTION_LEFT, ACTION_KEEP, ACTION_RIGHT = 0, 1, 2
@@ -130,6 +131,14 @@ def expected_vehicle_gap(density: float, lanes: int, speed: float = sum(INITIAL_
     return (12.0 + speed) / density * math.exp(-5.0 / 40.0 * lanes)
 
 
+# --- failure analysis (larl/oracle.py, larl/taxonomy.py) ---------------------------------------
+# [choice] the spawn oracle brakes in lane for this long [s]: the ego stops from 25 m/s at 8 m/s² in
+# 3.1 s; 5 s covers the stop and the traffic ahead reacting to it
+SPAWN_ORACLE_HORIZON = 5.0
+# [choice] a collision partner moving laterally faster than this [m/s] is changing lanes (a cut-in):
+# highway-env's and SUMO's lane keeping leave |vy| ≲ 0.1 m/s, their lane changes move at ~1-2 m/s
+CUT_IN_LATERAL_SPEED = 0.3
+
 # --- SUMO co-simulation (larl/sims/sumo.py, sumo_scenarios/) --------------------------------
 SUMO_LANE_COUNTS = (3, 4, 5)  # networks built by `make sumo-networks`
 
@@ -199,7 +208,7 @@ class RewardConfig:
 class PlannerConfig:
     variant: str = "slack"  # "slack" (paper), "less-slack" (ablation), "hard" (no slack)
     horizon: int = 10  # N: prediction horizon [steps]
-    dt: float = 0.2  # Δt: discrete time interval [s]
+    dt: float = CONTROL_STEP  # Δt: discrete time interval [s]
     wheelbase: float = VEHICLE_LENGTH  # L: vehicle length in the bicycle model [m]
     # [choice] "bicycle-cog": kinematic bicycle at the centre of mass with slip angle
     # β = atan(tan δ / 2), the model highway-env integrates (and the SUMO adapter integrates);

@@ -13,12 +13,9 @@ from __future__ import annotations
 
 import math
 
-from larl.config import PlannerConfig
+from larl.config import SPAWN_ORACLE_HORIZON, PlannerConfig
 from larl.planner.mpc_dcbf import brake_in_lane
 from larl.sims.base import Simulator
-
-SPAWN_ORACLE_HORIZON = 5.0  # [s] [choice] the ego stops from 25 m/s at 8 m/s² in 3.1 s; 5 s covers
-# the stop and the traffic ahead reacting to it
 
 
 def spawn_survivable(sim: Simulator, seed: int, planner: PlannerConfig,

@@ -19,13 +19,11 @@ Rules, applied in order to the first failure (:func:`larl.metrics.first_failure`
 
 from __future__ import annotations
 
+from larl.config import CUT_IN_LATERAL_SPEED, SPAWN_ORACLE_HORIZON
 from larl.metrics import first_failure
-from larl.oracle import SPAWN_ORACLE_HORIZON
 
 CLASSES = ("ego rear-ends its leader", "ego rear-ended", "side-swipe during an ego change",
            "cut-in by another vehicle", "spawn conflict", "unsolvable", "off-road", "other")
-CUT_IN_LATERAL_SPEED = 0.3  # [m/s] [choice] lateral speed above which the partner is changing lanes
-# (highway-env's and SUMO's lane keeping leave |vy| ≲ 0.1 m/s; their changes move at ~1-2 m/s)
 
 
 def classify(steps: dict | list[dict], survivable: bool | None, dt: float, offroad_fails: bool = True) -> str | None:

@@ -391,14 +391,13 @@ class MPCDCBFPlanner:
         yaw_bound = max(self.config.yaw_max, abs(self.committed_yaw(p[2], p[3], self.u_prev[1])))
         lbg, ubg = self._lbg.copy(), self._ubg.copy()
         lbg[self._yaw_rows], ubg[self._yaw_rows] = -yaw_bound, yaw_bound
-        args = {"p": p, "x0": z0, "lbx": self._lbz, "ubx": self._ubz, "lbg": lbg, "ubg": ubg}
-        if self._lam_g is not None:
-            args["lam_g0"] = self._lam_g
-        return args, n_leaders, n_lateral
+        return {"p": p, "x0": z0, "lbx": self._lbz, "ubx": self._ubz, "lbg": lbg, "ubg": ubg}, n_leaders, n_lateral
 
     def _solve(self, state: TrafficState, ref: Reference) -> _Solution:
         """Solve the QP for ``(state, ref)`` without changing the planner's warm start."""
         args, n_leaders, n_lateral = self.problem(state, ref)
+        if self._lam_g is not None:
+            args["lam_g0"] = self._lam_g
         start = time.perf_counter()
         sol = self._solver(**args)
         solve_time = time.perf_counter() - start
