@@ -122,6 +122,11 @@ def test_video_and_report(tmp_path):
     shutil.copytree(runs / "sumo__keep", runs / "sumo__keep__again")  # the same tracks of one method twice
     with pytest.raises(ValueError, match="in two runs: sumo__keep and sumo__keep__again"):
         build(runs, tmp_path / "r3", readme=None, shortened=True)
+    shutil.rmtree(runs / "sumo__keep__again")
+    config_file = runs / "sumo__keep" / "config.json"
+    config_file.write_text(config_file.read_text().replace('"metrics_version": 2', '"metrics_version": 1'))
+    with pytest.raises(ValueError, match="another metrics version than 2.*: sumo__keep; re-run them or remove"):
+        build(runs, tmp_path / "r4", readme=None, shortened=True)
 
 
 def test_compiled_runs_never_share_a_directory_with_eager_ones():
