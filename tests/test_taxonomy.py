@@ -52,3 +52,23 @@ def test_the_stored_column_layout_is_classified_like_the_records():
     records = track({"collision": True, "collision_with": contact(-4.9, 0.0)})
     columns = {key: [r[key] for r in records] for key in records[0]}
     assert classify(columns, True, DT) == classify(records, True, DT) == "ego rear-ended"
+
+
+def test_report_pairs_before_and_after_over_the_same_seeds(tmp_path):
+    import pandas as pd
+
+    from larl.report import before_after_table, taxonomy_table
+
+    before = tmp_path / "before.csv"
+    pd.DataFrame({"sim": "highway", "decider": "keep", "planner_variant": "slack", "training_reward": "",
+                  "scenario": "lane-3-density-3.0", "index": [0, 1, 2, 3], "success": [True, False, False, True]}
+                 ).to_csv(before, index=False)
+    now = pd.DataFrame({"sim": "highway", "method": "Lane keep + MPC", "scenario": "lane-3-density-3.0",
+                        "index": [0, 1, 2], "success": [True, True, False], "spawn_survivable": [True, True, False],
+                        "failure_class": [None, None, "spawn conflict"], "reversing": False, "unsolvable_steps": 0,
+                        "success_steps": [300, 300, 3]})
+    (row,) = before_after_table(now, before).itertuples(index=False)
+    assert (row[3], row[4], row[5], row[6]) == (3, "33.3", "66.7", "+33.3")  # track 3 is not paired
+    (tax,) = taxonomy_table(now, ["lane-3-density-3.0"]).to_dict("records")
+    assert tax["Failed"] == 1 and tax["spawn conflict"] == 1 and tax["Unsurvivable seeds"] == 1
+    assert tax["Survivable, failed ≤ 2 s"] == 0
