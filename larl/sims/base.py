@@ -25,6 +25,9 @@ class Simulator(Protocol):
     def step(self, control: Control) -> StepResult:
         """Apply ``control`` for one control step Δt = 1/policy_frequency and report the outcome."""
 
+    def state(self) -> TrafficState:
+        """The current scene (target lane = the ego's lane)."""
+
     def close(self) -> None:
         """Release the simulator; idempotent."""
 
