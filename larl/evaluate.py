@@ -1,7 +1,9 @@
 """Evaluate a decider on the paper's protocols: ``python -m larl.evaluate --sim highway --decider larl``.
 
 Each track is one seeded episode (seeds from ``eval/protocols.json``, the same for every decider
-and simulator). Every step is logged (:mod:`larl.metrics`); each finished track is written at
+and simulator). Before it, the spawn oracle (:mod:`larl.oracle`) drives the seed once with maximum
+in-lane braking to tell whether the spawn is survivable; a failed track is classified from its
+log (:mod:`larl.taxonomy`). Every step is logged (:mod:`larl.metrics`); each finished track is written at
 once, atomically, to ``<out>/tracks/<scenario>/<track>.json.gz`` (its metrics and its whole step
 log), so an interrupted run resumes and skips finished tracks. ``<out>/config.json`` holds what
 determines the outcome (simulator, decider, checkpoint digest, planner, SUMO settings, duration);
