@@ -67,20 +67,20 @@ class LARLEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
         sim_seed = int(seed) if seed is not None else int(self.np_random.integers(2**31 - 1))
-        self.state = self.sim.reset(seed=sim_seed)
-        self.tracker.reset(self.state)
-        self.planner.reset()
-        self._steps, self._prev_accel = 0, 0.0
-        return self._observe(), {"seed": sim_seed, "n_env": self.n_env}
+        return self._begin(self.sim.reset(seed=sim_seed)), {"seed": sim_seed, "n_env": self.n_env}
 
     def reset_scene(self, scene: Scene) -> tuple[np.ndarray, dict]:
         """Start an episode with exactly ``scene``'s scripted actors (:mod:`larl.scene`)."""
         super().reset(seed=0)
-        self.state = self.sim.reset_scene(scene)
-        self.tracker.reset(self.state)
+        return self._begin(self.sim.reset_scene(scene)), {"scene": scene.name, "n_env": self.n_env}
+
+    def _begin(self, state: TrafficState) -> np.ndarray:
+        """Start an episode at ``state``: fresh reference, planner and counters; its observation."""
+        self.state = state
+        self.tracker.reset(state)
         self.planner.reset()
         self._steps, self._prev_accel = 0, 0.0
-        return self._observe(), {"scene": scene.name, "n_env": self.n_env}
+        return self._observe()
 
     def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
         if self.state is None:
