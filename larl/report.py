@@ -286,6 +286,8 @@ def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, s
         raise SystemExit(f"no evaluation runs under {runs}; run `make eval-sumo` / `make eval-cross` first")
     agg = aggregate(tracks)
     out.mkdir(parents=True, exist_ok=True)
+    for stale in [f for suffix in (".md", ".csv", ".tex", ".png") for f in out.glob(f"*{suffix}")]:
+        stale.unlink()  # a table the current runs no longer allow must not survive from older runs
     lines = ["Command: `make report` (`python -m larl.report`), from the runs in `eval/results/runs/` "
              "(each made by the `python -m larl.evaluate` command in its `summary.md`).", ""]
     cross = cross_sim_table(tracks)
