@@ -26,7 +26,7 @@ import numpy as np
 
 from larl.config import LANE_WIDTH, VEHICLE_LENGTH, VEHICLE_WIDTH
 from larl.geometry import bodies_overlap
-from larl.state import VehicleState
+from larl.state import VehicleState, lane_index
 
 DRIVERS = ("scripted",)  # driver models a scene can ask for (traffic variants add more)
 MOTION_STEP = 1e-3  # [s] integration grid of a scripted speed profile
@@ -110,8 +110,8 @@ class Scene:
             return VehicleState(e.x, e.lane * self.lane_width, e.speed, 0.0, 0.0, e.lane, e.length, e.width, 0)
         x, y, vx, vy, heading = self.motions[k].at(t)
         actor = self.actors[k]
-        lane = min(max(int(math.floor(y / self.lane_width + 0.5)), 0), self.lanes - 1)
-        return VehicleState(x, y, vx, vy, heading, lane, actor.length, actor.width, k + 1)
+        return VehicleState(x, y, vx, vy, heading, lane_index(y, self.lane_width, self.lanes), actor.length,
+                            actor.width, k + 1)
 
 
 class ScriptedMotion:
