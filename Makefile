@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 
 .PHONY: setup test lint bench bench-core bench-policy bench-sims bench-eval sumo-networks eval-sumo eval-highway eval-cross \
-	eval-ablation eval-safety report
+	eval-ablation eval-safety report train-three-lane train-challenging ship-checkpoints reward-ranking
 
 setup:
 	$(PYTHON) -m venv $(VENV)
@@ -77,3 +77,22 @@ eval-safety:
 
 report:
 	$(PY) -m larl.report
+
+# LA-RL training, one checkpoint per protocol (a scenario of the protocol drawn per episode), the paper's
+# 40,000 steps and hyper-parameters; SEED=0 (shipped), 1, 2. A stopped run resumes where it stopped.
+# TRAIN_FLAGS: more larl.train options (e.g. --compile).
+SEED ?= 0
+TRAIN_FLAGS ?=
+TRAIN = $(PY) -m larl.train --sim highway --timesteps 40000 --n-envs 2 --seed $(SEED) $(TRAIN_FLAGS)
+train-three-lane train-challenging: train-%:
+	$(TRAIN) --scenario $* --out runs/$*__larl__seed$(SEED) $(if $(wildcard runs/$*__larl__seed$(SEED)/checkpoints/last.pt),--resume,)
+
+# seed 0 of each protocol's run → eval/checkpoints/larl-<protocol> (no optimizer state)
+ship-checkpoints:
+	for p in three-lane challenging; do $(PY) -m larl.ship runs/$${p}__larl__seed0 eval/checkpoints/larl-$${p} --replace \
+		--seeds-note "Training seeds 1 and 2 of this protocol: \`make train-$$p SEED=1\` and \`SEED=2\` (not shipped)." \
+		|| exit 1; done
+
+# the LA-RL reward on three fixed behaviours (keep, change once, change at every step), same seeds
+reward-ranking:
+	$(PY) -m larl.reward_ranking --scenario lane-3-density-2.0 --seeds 10

@@ -180,7 +180,13 @@ class SumoConfig:
 class RewardConfig:
     v_thre: float = 20.0  # v_thre: threshold velocity [m/s]
     v_max: float = 30.0  # v_max: maximum velocity on the highway [m/s]
-    r_exp: float = 0.4  # r_exp: exploration reward for a legal lane change
+    r_exp: float = 0.4  # r_exp: exploration reward for a legal lane change (paid when it starts)
+    # [choice] "lane changes too frequent that cause lateral oscillation" (Section IV-A) earn −r_exp: a
+    # change that starts less than this [s] after the previous lateral move started (and every abort).
+    # One change takes ~2.5 s (a lane width at the planner's yaw limit), so 8 s is a change plus 5 s in
+    # the new lane, the window in which the metrics call a return a reversal; at most 7 changes in a
+    # 60-s track earn +r_exp (the paper's Table IV reports 2-4).
+    min_change_interval: float = 8.0  # [s]
     c_pos: float = 5.0  # c_pos: overtake constant when N_a grows
     c_neg: float = 0.5  # c_neg: overtake constant when N_a shrinks
     r_c: float = -2.0  # r_c: collision reward

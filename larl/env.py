@@ -22,7 +22,7 @@ import numpy as np
 from larl.config import EnvConfig, ObservationConfig, PlannerConfig, RewardConfig, get_planner_config, get_scenario
 from larl.planner.mpc_dcbf import MPCDCBFPlanner
 from larl.planner.reference import ReferenceTracker
-from larl.reward import larl_components, larl_reward, longitudinal_gap_ttc, n_env, simple_components, simple_reward
+from larl.reward import REWARD_CLASSES, Transition, longitudinal_gap_ttc
 from larl.scene import Scene
 from larl.sims import make_simulator
 from larl.state import TrafficState, encode, observation_size
@@ -53,7 +53,7 @@ class LARLEnv(gym.Env):
         self.sim = make_simulator(simulator, scenario_config, (cfg.a_min, cfg.a_max, cfg.steer_max))
         self.planner = MPCDCBFPlanner(cfg)
         self.tracker = ReferenceTracker(cfg)
-        self.n_env = n_env(scenario_config, self.config.reward_config)
+        self.reward = REWARD_CLASSES[reward](self.config.reward_config, scenario_config, cfg.r_roi)
         self.observation_space, self.action_space = spaces(observation.max_vehicles)
         self.state: TrafficState | None = None
         self._steps = 0
@@ -67,18 +67,19 @@ class LARLEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
         sim_seed = int(seed) if seed is not None else int(self.np_random.integers(2**31 - 1))
-        return self._begin(self.sim.reset(seed=sim_seed)), {"seed": sim_seed, "n_env": self.n_env}
+        return self._begin(self.sim.reset(seed=sim_seed)), {"seed": sim_seed}
 
     def reset_scene(self, scene: Scene) -> tuple[np.ndarray, dict]:
         """Start an episode with exactly ``scene``'s scripted actors (:mod:`larl.scene`)."""
         super().reset(seed=0)
-        return self._begin(self.sim.reset_scene(scene)), {"scene": scene.name, "n_env": self.n_env}
+        return self._begin(self.sim.reset_scene(scene)), {"scene": scene.name}
 
     def _begin(self, state: TrafficState) -> np.ndarray:
         """Start an episode at ``state``: fresh reference, planner and counters; its observation."""
         self.state = state
         self.tracker.reset(state)
         self.planner.reset()
+        self.reward.reset()
         self._steps, self._prev_accel = 0, 0.0
         return self._observe()
 
@@ -90,6 +91,7 @@ class LARLEnv(gym.Env):
         action = int(action)
         prev = self.state
         ref = self.tracker.update(action, prev)
+        started_change = ref.started_change
         start = time.perf_counter()
         plan = self.planner.plan(prev, ref)
         if plan.diagnostics.aborted:  # the target lane is blocked: back to the origin lane
@@ -100,15 +102,8 @@ class LARLEnv(gym.Env):
                             "solve": plan.diagnostics.solve_time}
         self.state = dataclasses.replace(result.state, target_lane=self.tracker.target_lane)
         self._steps += 1
-        on_road = not result.offroad
-        rc = self.config.reward_config
-        if self.config.reward == "larl":
-            rewards = larl_components(prev, action, self.state, result.collision, rc, self.n_env,
-                                      self.config.planner.r_roi)
-            reward = larl_reward(rewards, on_road, rc)
-        else:
-            rewards = simple_components(self.state, result.collision, on_road, rc)
-            reward = simple_reward(rewards, rc)
+        rewards, reward = self.reward(Transition(prev, self.state, result.collision, not result.offroad,
+                                                 started_change, ref.aborted_change))
         ego, dt = self.state.ego, self.config.scenario.dt
         leader = self.state.leader(self.state.lane_of(ego.y))
         gap, ttc = longitudinal_gap_ttc(ego, leader) if leader is not None else (math.inf, math.inf)
@@ -120,7 +115,7 @@ class LARLEnv(gym.Env):
             "jerk": (plan.control.acceleration - self._prev_accel) / dt,
             "leader_gap": gap, "ttc": ttc, "slack_lon": diag.slack_lon, "slack_lat": diag.slack_lat,
             "planner_status": diag.status, "unsolvable": not diag.solved,
-            "illegal_action": ref.illegal, "started_change": ref.started_change,
+            "illegal_action": ref.illegal, "started_change": started_change,
             "aborted_change": ref.aborted_change, "planner_aborted": plan.diagnostics.aborted,
             "changing": self.state.changing,
             "min_other_speed": min((v.speed for v in self.state.others), default=None),

@@ -34,7 +34,7 @@ from tqdm import tqdm
 
 from larl.config import COMPILED_WEIGHTS, SIMULATORS, SumoConfig, get_planner_config, get_scenario
 from larl.deciders import DECIDERS, make_decider
-from larl.metrics import METRICS_VERSION, step_record, summarise_tracks, track_metrics
+from larl.metrics import METRICS_VERSION, lane_change_behaviour, step_record, summarise_tracks, track_metrics
 from larl.oracle import spawn_survivable
 from larl.protocols import all_seeds, default_tracks, get_protocol, protocol_names
 from larl.taxonomy import classify
@@ -136,7 +136,10 @@ def read_run(out: Path) -> tuple[dict, list[dict]]:
     config = json.loads((Path(out) / "config.json").read_text())
     tracks = [t for p in sorted(Path(out).glob("tracks/*/*.json.gz")) if (t := read_track(p)) is not None]
     for t in tracks:
-        t.pop("steps", None)
+        steps = t.pop("steps", None)
+        if steps and "keep_share" not in t["metrics"]:  # written before these metrics existed
+            lanes = steps["lane"]
+            t["metrics"].update(lane_change_behaviour(lanes, steps["action"], get_scenario(t["scenario"]).dt, lanes[0]))
     return config, tracks
 
 

@@ -25,6 +25,9 @@ Per-track metrics (:func:`track_metrics`), each defined once here and in the REA
 - **avg_acceleration** [m/s²]: mean |a| of the commanded accelerations.
 - **lane_changes_left / _right / lane_changes**: completed changes of the ego's lane (its centre's
   lane index) between consecutive steps; left lowers the index.
+- **reversed_changes**: lane changes that go back to the lane the previous one left, within
+  ``REVERSAL_WINDOW`` of it (lateral oscillation).
+- **keep_share**: the share of decisions that are lane keep.
 - **driving_time** [s]: simulated time until the track ended (its duration, or the collision).
 - **control_efficiency** [s]: mean wall time of the decider alone per decision (ADRD's "seconds
   per command").
@@ -37,6 +40,7 @@ import math
 import numpy as np
 
 TTC_CAP = 30.0  # [s] TTC above this (or no closing leader) counts as this; see ttc_score
+REVERSAL_WINDOW = 5.0  # [s] a lane change back within this of the previous one is a reversal
 METRICS_VERSION = 2  # bump when the metrics change meaning: the report refuses to mix versions
 # (2: off-road fails a track; failure kinds; neighbours and collision geometry in the step logs)
 STEP_FIELDS = ("time", "x", "y", "speed", "vx", "heading", "lane", "target_lane", "action", "acceleration",
@@ -77,6 +81,20 @@ def first_failure(steps: list[dict], offroad_fails: bool = True) -> tuple[str | 
     return None, None
 
 
+def lane_change_behaviour(lanes: list[int], actions: list[int], dt: float, start_lane: int) -> dict:
+    """``reversed_changes`` and ``keep_share`` (see the module docstring) from the ego's lane and the
+    action at each step."""
+    from larl.config import ACTION_KEEP
+
+    previous_lanes = [start_lane, *lanes[:-1]]
+    moves = [(i, lane - before) for i, (before, lane) in enumerate(zip(previous_lanes, lanes, strict=True))
+             if lane != before]
+    reversed_changes = sum(1 for (i, d), (j, e) in zip(moves[:-1], moves[1:], strict=True)
+                           if d == -e and (j - i) * dt <= REVERSAL_WINDOW)
+    return {"reversed_changes": reversed_changes,
+            "keep_share": sum(a == ACTION_KEEP for a in actions) / len(actions) if actions else math.nan}
+
+
 def track_metrics(steps: list[dict], dt: float, duration_steps: int, start_x: float, start_lane: int,
                   offroad_fails: bool = True) -> dict:
     """All per-track metrics of a step log (see the module docstring); ``start_x`` [m] and
@@ -107,6 +125,7 @@ def track_metrics(steps: list[dict], dt: float, duration_steps: int, start_x: fl
         "lane_changes_left": int(np.sum(lane_moves < 0)),
         "lane_changes_right": int(np.sum(lane_moves > 0)),
         "lane_changes": int(np.sum(lane_moves != 0)),
+        **lane_change_behaviour([s["lane"] for s in steps], [s["action"] for s in steps], dt, start_lane),
         "driving_time": float(len(steps) * dt),
         "control_efficiency": float(np.mean([s["decision_time"] for s in steps])),
     }
@@ -138,6 +157,9 @@ def summarise_tracks(rows, by: list[str]):
                     "avg_jerk": g["avg_jerk"].mean(), "avg_acceleration": g["avg_acceleration"].mean(),
                     "avg_lane_changes": g["lane_changes"].mean(), "left_lc": g["lane_changes_left"].mean(),
                     "right_lc": g["lane_changes_right"].mean(), "max_lc": int(g["lane_changes"].max()),
+                    "reversed_share": (g["reversed_changes"].sum() / g["lane_changes"].sum()
+                                       if g["lane_changes"].sum() else 0.0),
+                    "keep_share": g["keep_share"].mean(),
                     "avg_driving_time": g["driving_time"].mean(),
                     "control_efficiency": g["control_efficiency"].mean(), "collisions": int(g["collision"].sum())})
     return pd.DataFrame(out)

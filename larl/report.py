@@ -48,9 +48,11 @@ import pandas as pd  # noqa: E402
 from larl.before_after import BEFORE_FILE  # noqa: E402
 from larl.benchmarks.common import README  # noqa: E402
 from larl.evaluate import RUNS, read_run  # noqa: E402
-from larl.metrics import METRICS_VERSION, summarise_tracks  # noqa: E402
+from larl.metrics import METRICS_VERSION, REVERSAL_WINDOW, summarise_tracks  # noqa: E402
 from larl.protocols import get_protocol  # noqa: E402
 from larl.safety_suite import SAFETY_DIR  # noqa: E402
+from larl.stats import mcnemar_exact, paired_difference  # noqa: E402
+from larl.tables import markdown_table  # noqa: E402
 from larl.taxonomy import CLASSES  # noqa: E402
 
 REPORT = RUNS.parent / "report"
@@ -125,9 +127,7 @@ def write_table(name: str, frame: pd.DataFrame, title: str, out: Path) -> list[s
     out.mkdir(parents=True, exist_ok=True)
     frame.to_csv(out / f"{name}.csv", index=False)
     (out / f"{name}.tex").write_text(frame.to_latex(index=False, escape=True))
-    header = "| " + " | ".join(frame.columns) + " |"
-    lines = [f"**{title}**", "", header, "|" + "---|" * len(frame.columns)]
-    lines += ["| " + " | ".join(str(v) for v in row) + " |" for row in frame.itertuples(index=False)]
+    lines = [f"**{title}**", "", *markdown_table(frame)]
     (out / f"{name}.md").write_text("\n".join(lines) + "\n")
     return lines
 
@@ -237,6 +237,33 @@ def before_after_table(tracks: pd.DataFrame, before_file: Path = BEFORE_FILE) ->
     return pd.DataFrame(rows)
 
 
+def paired_table(tracks: pd.DataFrame, sim: str, scenarios: list[str]) -> pd.DataFrame:
+    """Every pair of methods on every scenario of ``sim``, over the tracks (seeds) both ran: success
+    rates, the exact McNemar test on success, and the mean progress difference with its 95 % paired
+    bootstrap interval (:mod:`larl.stats`)."""
+    rows = []
+    t = tracks[tracks["sim"] == sim]
+    for scenario in scenarios:
+        g = t[t["scenario"] == scenario]
+        methods = sorted(dict.fromkeys(g["method"]), key=lambda m: not m.startswith("LA-RL"))  # LA-RL as A
+        for i, first in enumerate(methods):
+            for second in methods[i + 1:]:
+                a = g[g["method"] == first].set_index("index")
+                b = g[g["method"] == second].set_index("index")
+                common = sorted(set(a.index) & set(b.index))
+                if len(common) < 2:
+                    continue
+                a, b = a.loc[common], b.loc[common]
+                only_a, only_b, p = mcnemar_exact(a["success"].astype(bool).tolist(),
+                                                  b["success"].astype(bool).tolist())
+                mean, low, high = paired_difference(a["progress"], b["progress"])
+                rows.append({"Scenario": scenario, "A": first, "B": second, "Paired tracks": len(common),
+                             "S.R. A / B [%]": f"{100 * a['success'].mean():.1f} / {100 * b['success'].mean():.1f}",
+                             "Only A / only B succeeded": f"{only_a} / {only_b}", "McNemar p": f"{p:.3g}",
+                             "Δ progress A − B [m] [95% CI]": f"{mean:+.1f} [{low:+.1f}, {high:+.1f}]"})
+    return pd.DataFrame(rows)
+
+
 def safety_table(directory: Path = SAFETY_DIR) -> pd.DataFrame:
     """Per simulator, decider and family of the safety suite: cases, the oracle's avoidable ones,
     and collisions in the avoidable and in the unavoidable cases."""
@@ -318,7 +345,9 @@ def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, s
         low = a[a["scenario"] == "lane-3-density-1.0"]
         if not low.empty:
             intention = pd.DataFrame([{"Method": r.method, "Left L.C.": _round_mean(r.left_lc),
-                                       "Right L.C.": _round_mean(r.right_lc), "Max. L.C.": r.max_lc}
+                                       "Right L.C.": _round_mean(r.right_lc), "Max. L.C.": r.max_lc,
+                                       f"Reversed ≤ {REVERSAL_WINDOW:g} s [% of L.C.]": f"{100 * r.reversed_share:.0f}",
+                                       "Lane keep [% of decisions]": f"{100 * r.keep_share:.0f}"}
                                       for r in low.itertuples()])
             lines += write_table(f"table4_lane_change_{sim}", intention,
                                  f"Table IV layout, lane-change intention, low density ({sim})", out) + [""]
@@ -333,6 +362,11 @@ def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, s
         table5 = pd.DataFrame(efficiency).sort_values(["Setting", "Method"], kind="stable")
         lines += write_table(f"table5_control_efficiency_{sim}", table5,
                              f"Table V layout, control efficiency ({sim})", out) + [""]
+        paired = paired_table(tracks, sim, three + hard)
+        if not paired.empty:
+            lines += write_table(f"paired_{sim}", paired, f"Paired comparisons on the same seeds ({sim}): exact "
+                                 "McNemar test on success, mean progress difference with a 95% bootstrap interval",
+                                 out) + [""]
         lines += write_table(f"taxonomy_{sim}", taxonomy_table(t, three + hard),
                              f"Failure taxonomy: failed tracks by class ({sim}; `larl.taxonomy`)", out) + [""]
         for path in figures(a, t, sim, out):

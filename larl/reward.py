@@ -18,15 +18,24 @@ Definitions fixed here where the paper leaves them open (each marked in config.p
 - t and d are floored at ttc_floor / distance_floor so the terms stay finite at contact;
 - N_a,t: vehicles behind the ego (x_i < x_e); N_env: vehicles the scenario's density puts
   within ±perception_range of the ego (via highway-env's spacing formula);
-- δ_scal(R) = clip(R / scale_bound, −1, 1).
+- δ_scal(R) = clip(R / scale_bound, −1, 1);
+- R_exploration is paid for a lane change that *starts* (a legal request, :mod:`larl.planner.reference`),
+  not for requests that change nothing (a request while a change is under way continues it). It is
+  negative, −r_exp, for the lateral oscillation the paper discourages: a change that starts less than
+  ``min_change_interval`` after the previous lateral move (a change or an abort) started, and every
+  abort of a change under way (by the opposite action or by the planner: a reversal). A policy that
+  asks for a change at every step therefore earns at most what one change earns.
+
+:class:`LARLReward` and :class:`SimpleReward` hold a reward's per-episode state; ``REWARD_CLASSES``
+maps the names ``EnvConfig.reward`` accepts to them.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
-from larl.config import ACTION_KEEP, RewardConfig, ScenarioConfig, expected_vehicle_gap
-from larl.planner.reference import is_legal
+from larl.config import RewardConfig, ScenarioConfig, expected_vehicle_gap
 from larl.state import TrafficState, VehicleState
 
 LARL_COMPONENTS = ("speed", "exploration", "overtake", "collision", "lon_ttc", "lat_ttc", "distance")
@@ -66,13 +75,46 @@ def _lateral_neighbour(state: TrafficState, r_roi: float) -> tuple[float, float]
     return best
 
 
-def larl_components(prev: TrafficState, action: int, state: TrafficState, collision: bool,
+@dataclass(frozen=True)
+class Transition:
+    """One control step as the rewards see it."""
+
+    prev: TrafficState
+    state: TrafficState
+    collision: bool
+    on_road: bool
+    started_change: bool = False  # the action started a legal lane change
+    aborted_change: bool = False  # the change under way was turned back (by the action or the planner)
+
+
+class ExplorationTerm:
+    """R_exploration over an episode: +r_exp when a lane change starts, −r_exp when it oscillates."""
+
+    def __init__(self, config: RewardConfig) -> None:
+        self.config = config
+        self.reset()
+
+    def reset(self) -> None:
+        self._last_move = -math.inf  # [s] start of the last lateral move (a change or an abort)
+
+    def __call__(self, time: float, started_change: bool, aborted_change: bool) -> float:
+        """The term for a step ending at ``time`` [s] (a change may start and be aborted in one step)."""
+        value, r_exp = 0.0, self.config.r_exp
+        if started_change:
+            value += -r_exp if time - self._last_move < self.config.min_change_interval else r_exp
+            self._last_move = time
+        if aborted_change:
+            value -= r_exp
+            self._last_move = time
+        return value
+
+
+def larl_components(prev: TrafficState, state: TrafficState, collision: bool, exploration: float,
                     config: RewardConfig, n_env_value: float, r_roi: float) -> dict[str, float]:
-    """The named LA-RL reward components for the transition ``prev --action--> state``."""
+    """The named LA-RL reward components for the transition ``prev → state``; ``exploration`` is
+    R_exploration (:class:`ExplorationTerm`: it depends on the episode's earlier changes)."""
     ego = state.ego
     speed = (ego.vx - config.v_thre) / abs(config.v_max - config.v_thre)
-    legal_change = action != ACTION_KEEP and is_legal(action, prev.ego.lane, prev.lanes)
-    exploration = config.r_exp if legal_change else 0.0
     delta_ahead = vehicles_behind(state) - vehicles_behind(prev)
     c_o = config.c_pos if delta_ahead > 0 else config.c_neg
     overtake = c_o * delta_ahead / n_env_value
@@ -129,3 +171,37 @@ def simple_reward(components: dict[str, float], config: RewardConfig) -> float:
     low = config.simple_collision_reward
     high = config.simple_high_speed_reward + config.simple_right_lane_reward
     return (total - low) / (high - low) * components["on_road_reward"]
+
+
+class LARLReward:
+    """The paper's reward: per step, its named components and R."""
+
+    def __init__(self, config: RewardConfig, scenario: ScenarioConfig, r_roi: float) -> None:
+        self.config, self.r_roi = config, r_roi
+        self.n_env = n_env(scenario, config)
+        self.exploration = ExplorationTerm(config)
+
+    def reset(self) -> None:
+        self.exploration.reset()
+
+    def __call__(self, t: Transition) -> tuple[dict[str, float], float]:
+        exploration = self.exploration(t.state.time, t.started_change, t.aborted_change)
+        components = larl_components(t.prev, t.state, t.collision, exploration, self.config, self.n_env, self.r_roi)
+        return components, larl_reward(components, t.on_road, self.config)
+
+
+class SimpleReward:
+    """highway-env's default reward (the "simple reward" ablation)."""
+
+    def __init__(self, config: RewardConfig, scenario: ScenarioConfig, r_roi: float) -> None:
+        self.config = config
+
+    def reset(self) -> None:
+        pass
+
+    def __call__(self, t: Transition) -> tuple[dict[str, float], float]:
+        components = simple_components(t.state, t.collision, t.on_road, self.config)
+        return components, simple_reward(components, self.config)
+
+
+REWARD_CLASSES = {"larl": LARLReward, "simple": SimpleReward}  # by EnvConfig.reward (config.REWARDS)

@@ -1,10 +1,13 @@
 """Train the LLM actor-critic with PPO: ``python -m larl.train --sim highway --scenario lane-4-density-2.0``.
 
-Defaults are the paper's (Table I, Section V-A). The run directory holds ``checkpoints/last.pt``
-(written after every PPO update: θ_train + heads + optimizer + counters + config),
-``progress.csv`` (``progress.csv.N``: segments before each resume) and TensorBoard logs
-(``train/``, ``rollout/``), ``training_curve.png``,
-``summary.md`` and ``command.txt``. ``--resume`` continues a run from its last checkpoint.
+Defaults are the paper's (Table I, Section V-A). ``--scenario`` takes one scenario, several
+(comma-separated) or a protocol name (``three-lane``, ``challenging``): each episode draws one
+(:mod:`larl.scenario_mix`). The run directory holds ``checkpoints/last.pt`` (written after every
+PPO update: θ_train + heads + optimizer + counters + config), ``progress.csv``
+(``progress.csv.N``: segments before each resume) and TensorBoard logs (``train/``, ``rollout/``,
+and ``rewards/<component>``: each reward component's sum per episode, mean of the last 20
+episodes), ``training_curve.png``, ``summary.md`` (with the components' shares) and
+``command.txt``. ``--resume`` continues a run from its last checkpoint.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import configure
@@ -28,9 +32,10 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 from tqdm import tqdm
 
 from larl.checkpoint import load_checkpoint, save_checkpoint
-from larl.config import PLANNER_VARIANTS, REWARDS, SIMULATORS, PPOConfig, get_scenario
-from larl.env import LARLEnv
+from larl.config import PLANNER_VARIANTS, REWARDS, SIMULATORS, PPOConfig
 from larl.policy.actor_critic import LLMActorCriticPolicy
+from larl.scenario_mix import ScenarioMix, parse_scenarios
+from larl.tables import markdown_table
 
 CHECKPOINT = Path("checkpoints") / "last.pt"
 
@@ -38,7 +43,9 @@ CHECKPOINT = Path("checkpoints") / "last.pt"
 @dataclass
 class TrainArgs:
     sim: str = field(default="highway", metadata={"help": f"simulator: {', '.join(SIMULATORS)}"})
-    scenario: str = field(default="lane-4-density-2.0", metadata={"help": "named scenario"})
+    scenario: str = field(default="lane-4-density-2.0", metadata={
+        "help": "scenario, comma-separated scenarios or a protocol (three-lane, challenging); one is drawn per "
+                "episode"})
     timesteps: int = field(default=40_000, metadata={"help": "total environment steps (paper: 40,000)"})
     out: str = field(default="", metadata={"help": "run directory (default runs/<scenario>__larl__<seed>__<time>)"})
     seed: int = field(default=0, metadata={"help": "seed of torch, numpy and the environments"})
@@ -46,6 +53,7 @@ class TrainArgs:
     planner: str = field(default="slack", metadata={"help": f"planner variant: {', '.join(PLANNER_VARIANTS)}"})
     n_envs: int = field(default=1, metadata={"help": "parallel environment processes"})
     vehicles_count: int = field(default=0, metadata={"help": "background vehicles (0 = the scenario's)"})
+    duration: int = field(default=0, metadata={"help": "episode length [s] (0 = the scenario's)"})
     model: str = field(default="", metadata={"help": "local model directory (default: bundled SmolLM2)"})
     trainable_layers: int = field(default=1, metadata={"help": "top decoder layers that train (paper: 1)"})
     dtype: str = field(default="bfloat16", metadata={"help": "frozen-layer dtype: bfloat16 or float32"})
@@ -57,6 +65,7 @@ class TrainArgs:
 
 
 def parse_args(argv: list[str] | None = None) -> TrainArgs:
+    """Command-line arguments; a bad value is one ``error:`` line and exit status 2."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     for f in dataclasses.fields(TrainArgs):
         if f.type == "bool":
@@ -64,14 +73,30 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
         else:
             kind = {"int": int, "str": str}[f.type]
             parser.add_argument(f"--{f.name.replace('_', '-')}", type=kind, default=f.default, help=f.metadata["help"])
-    return TrainArgs(**vars(parser.parse_args(argv)))
+    args = TrainArgs(**vars(parser.parse_args(argv)))
+    for name in ("timesteps", "n_envs", "n_steps", "n_epochs", "trainable_layers"):
+        if getattr(args, name) < 1:
+            parser.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    for name in ("vehicles_count", "duration"):
+        if getattr(args, name) < 0:
+            parser.error(f"--{name.replace('_', '-')} must be >= 0, got {getattr(args, name)}")
+    for name, known in (("sim", SIMULATORS), ("reward", REWARDS), ("planner", PLANNER_VARIANTS)):
+        if getattr(args, name) not in known:
+            parser.error(f"unknown --{name} {getattr(args, name)!r}; known: {', '.join(known)}")
+    if not args.resume:
+        try:
+            parse_scenarios(args.scenario)
+        except ValueError as error:
+            parser.error(str(error))
+    return args
 
 
 def make_env(args: TrainArgs):
     def thunk():
-        overrides = {"vehicles_count": args.vehicles_count} if args.vehicles_count else {}
-        return Monitor(LARLEnv(args.scenario, simulator=args.sim, reward=args.reward, planner=args.planner,
-                               **overrides))
+        overrides = {key: value for key, value in (("vehicles_count", args.vehicles_count),
+                                                   ("duration", float(args.duration))) if value}
+        return Monitor(ScenarioMix(parse_scenarios(args.scenario), simulator=args.sim, reward=args.reward,
+                                   planner=args.planner, **overrides))
     return thunk
 
 
@@ -101,6 +126,8 @@ class TrainCallback(BaseCallback):
         self.args, self.out, self.total = args, out, total
         self.outcomes: deque[bool] = deque(maxlen=20)
         self.returns: deque[float] = deque(maxlen=20)
+        self.component_sums: deque[dict[str, float]] = deque(maxlen=20)  # per finished episode
+        self._episode_sums: list[dict[str, float]] = []
         self.bar: tqdm | None = None
         self._unsolvable: np.ndarray | None = None
         self._started = False
@@ -108,6 +135,7 @@ class TrainCallback(BaseCallback):
     def _on_training_start(self) -> None:
         self.bar = tqdm(total=self.total, initial=self.model.num_timesteps, unit="step", desc="PPO", dynamic_ncols=True)
         self._unsolvable = np.zeros(self.training_env.num_envs, dtype=bool)
+        self._episode_sums = [{} for _ in range(self.training_env.num_envs)]
 
     def _on_rollout_start(self) -> None:
         # runs after the previous PPO update: the weights on disk match num_timesteps
@@ -119,7 +147,12 @@ class TrainCallback(BaseCallback):
     def _on_step(self) -> bool:
         for i, (info, done) in enumerate(zip(self.locals["infos"], self.locals["dones"], strict=True)):
             self._unsolvable[i] |= bool(info.get("unsolvable", False))
+            sums = self._episode_sums[i]
+            for name, value in info.get("rewards", {}).items():
+                sums[name] = sums.get(name, 0.0) + float(value)
             if done:
+                self.component_sums.append(sums)
+                self._episode_sums[i] = {}
                 self.outcomes.append(not info.get("collision", False) and not self._unsolvable[i])
                 if "episode" in info:
                     self.returns.append(float(info["episode"]["r"]))
@@ -134,6 +167,8 @@ class TrainCallback(BaseCallback):
     def _on_rollout_end(self) -> None:
         if self.outcomes:
             self.logger.record("rollout/success_rate", float(np.mean(self.outcomes)))
+        for name in sorted({name for sums in self.component_sums for name in sums}):
+            self.logger.record(f"rewards/{name}", float(np.mean([sums.get(name, 0.0) for sums in self.component_sums])))
 
     def _on_training_end(self) -> None:
         self.save()
@@ -151,8 +186,6 @@ class TrainCallback(BaseCallback):
 
 def read_progress(out: Path):
     """All of a run's ``progress.csv`` rows, earlier segments (before each resume) first."""
-    import pandas as pd
-
     segments = sorted(out.glob("progress.csv.*"), key=lambda p: int(p.suffix[1:])) + [out / "progress.csv"]
     frames = [pd.read_csv(p) for p in segments if p.is_file() and p.stat().st_size > 0]
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
@@ -206,11 +239,25 @@ def write_summary(out: Path, num_timesteps: int) -> Path:
              f"- PPO updates: {len(data)}",
              f"- last mean episode reward (SB3 `rollout/ep_rew_mean`): {value('rollout/ep_rew_mean')}",
              f"- last success rate over 20 training episodes: {value('rollout/success_rate')}",
-             "", "Commands that produced it (in order):", "", "```", *commands, "```", "",
+             "", *component_shares(last), "Commands that produced it (in order):", "", "```", *commands, "```", "",
              "![training curve](training_curve.png)", ""]
     path = out / "summary.md"
     path.write_text("\n".join(lines))
     return path
+
+
+def component_shares(row) -> list[str]:
+    """Markdown lines: each reward component's mean per-episode sum (last 20 episodes, before δ_scal)
+    and its share of the sum of their magnitudes; no lines when the row logs none."""
+    sums = {key.split("/", 1)[1]: float(row[key]) for key in getattr(row, "index", row)
+            if key.startswith("rewards/") and row[key] == row[key]}
+    total = sum(abs(v) for v in sums.values())
+    if not total:
+        return []
+    table = pd.DataFrame({"component": list(sums), "sum per episode": [f"{v:.3f}" for v in sums.values()],
+                          "share": [f"{abs(v) / total:.0%}" for v in sums.values()]})
+    return ["Reward components, sum per episode (mean of the last 20 episodes, before δ_scal), and each one's "
+            "share of their magnitudes:", "", *markdown_table(table), ""]
 
 
 def resolve_run(args: TrainArgs) -> tuple[TrainArgs, Path, dict | None]:
@@ -223,8 +270,8 @@ def resolve_run(args: TrainArgs) -> tuple[TrainArgs, Path, dict | None]:
         saved = TrainArgs(**checkpoint["config"]["args"])
         return (dataclasses.replace(saved, timesteps=args.timesteps, resume=True, out=str(out), compile=args.compile),
                 out, checkpoint)
-    get_scenario(args.scenario)  # fail fast on a bad name
-    out = Path(args.out or f"runs/{args.scenario}__larl__{args.seed}__{time.strftime('%Y%m%d-%H%M%S')}")
+    name = args.scenario.replace(",", "+")
+    out = Path(args.out or f"runs/{name}__larl__{args.seed}__{time.strftime('%Y%m%d-%H%M%S')}")
     if (out / CHECKPOINT).exists():
         raise SystemExit(f"{out} already holds a run; pass --resume to continue it or choose another --out")
     return args, out, None
@@ -243,7 +290,8 @@ def train(args: TrainArgs) -> Path:
     model = build_model(args, env, out)
     if checkpoint is not None:
         model.policy.load_trainable_state_dict(checkpoint["trainable"])
-        model.policy.optimizer.load_state_dict(checkpoint["optimizer"])
+        if checkpoint["optimizer"] is not None:  # a shipped checkpoint (larl.ship) resumes with fresh Adam moments
+            model.policy.optimizer.load_state_dict(checkpoint["optimizer"])
         model.num_timesteps = int(checkpoint["num_timesteps"])
         print(f"resuming {out} at {model.num_timesteps} steps")
     remaining = args.timesteps - model.num_timesteps

@@ -81,3 +81,16 @@ def test_offroad_fails_a_track_unless_allowed_and_reversing_is_flagged():
     assert not m["reversing"]
     steps[6] = step(6, min_other_speed=-0.2)
     assert track_metrics(steps, DT, 10, 100.0, 1)["reversing"]
+
+
+def test_reversed_changes_and_the_share_of_lane_keep():
+    from larl.metrics import REVERSAL_WINDOW
+
+    back_soon = int(REVERSAL_WINDOW / DT)  # steps
+    lanes = [1] * 5 + [0] * back_soon + [1] * (back_soon + 1) + [2] * 3  # left; back right in 5 s; right later
+    actions = [0] + [1] * (len(lanes) - 1)
+    m = metrics([step(k, lane=lane, action=a) for k, (lane, a) in enumerate(zip(lanes, actions, strict=True))])
+    assert m["lane_changes"] == 3 and m["reversed_changes"] == 1  # the third is no reversal: 5.2 s later, onward
+    assert m["keep_share"] == pytest.approx(1 - 1 / len(lanes))
+    slow_return = [1] * 5 + [0] * (back_soon + 1) + [1] * 3
+    assert metrics([step(k, lane=lane) for k, lane in enumerate(slow_return)])["reversed_changes"] == 0

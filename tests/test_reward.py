@@ -7,39 +7,81 @@ import math
 import numpy as np
 import pytest
 
-from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT, RewardConfig, get_scenario
-from larl.reward import larl_components, larl_reward, n_env, simple_components, simple_reward
+from larl.config import REWARDS, RewardConfig, get_scenario
+from larl.reward import (
+    REWARD_CLASSES,
+    ExplorationTerm,
+    LARLReward,
+    Transition,
+    larl_components,
+    larl_reward,
+    n_env,
+    simple_components,
+    simple_reward,
+)
 from tests.conftest import scene, vehicle
 
 CFG = RewardConfig()
 R_ROI = 10.0
 
 
-def components(prev, action, state, collision=False, n=10.0):
-    return larl_components(prev, action, state, collision, CFG, n, R_ROI)
+def components(prev, state, collision=False, n=10.0, exploration=0.0):
+    return larl_components(prev, state, collision, exploration, CFG, n, R_ROI)
 
 
 def test_speed_reward():
     lone = scene(vehicle(0.0, 1, vx=25.0, vid=0))
-    assert components(lone, ACTION_KEEP, lone)["speed"] == pytest.approx((25 - 20) / 10)
+    assert components(lone, lone)["speed"] == pytest.approx((25 - 20) / 10)
     slow = scene(vehicle(0.0, 1, vx=12.0, vid=0))
-    assert components(slow, ACTION_KEEP, slow)["speed"] == pytest.approx(-0.8)
+    assert components(slow, slow)["speed"] == pytest.approx(-0.8)
 
 
-@pytest.mark.parametrize("lane,action,expected", [(1, ACTION_LEFT, 0.4), (1, ACTION_RIGHT, 0.4),
-                                                  (0, ACTION_LEFT, 0.0), (2, ACTION_RIGHT, 0.0),
-                                                  (1, ACTION_KEEP, 0.0)])
-def test_exploration_reward_only_for_legal_changes(lane, action, expected):
-    s = scene(vehicle(0.0, lane, vid=0))
-    assert components(s, action, s)["exploration"] == pytest.approx(expected)
+def test_every_reward_name_has_a_class():
+    assert set(REWARD_CLASSES) == set(REWARDS)
+
+
+def exploration_sum(moves: list[tuple[float, bool, bool]]) -> float:
+    """Σ R_exploration over (time [s], started a change, aborted a change) steps of one episode."""
+    term = ExplorationTerm(CFG)
+    return sum(term(t, started, aborted) for t, started, aborted in moves)
+
+
+def test_exploration_paid_when_a_change_starts_and_negative_when_oscillating():
+    assert exploration_sum([(0.2, True, False)]) == pytest.approx(CFG.r_exp)
+    assert exploration_sum([(0.2, False, False)]) == 0.0
+    spaced = [(0.0, True, False), (CFG.min_change_interval, True, False)]
+    assert exploration_sum(spaced) == pytest.approx(2 * CFG.r_exp)
+    too_soon = [(0.2, True, False), (0.2 + CFG.min_change_interval - 0.2, True, False)]
+    assert exploration_sum(too_soon) == pytest.approx(0.0)  # +r_exp, then −r_exp
+    assert exploration_sum([(0.2, True, False), (1.0, False, True)]) == pytest.approx(0.0)  # started, aborted
+    assert exploration_sum([(0.2, True, True)]) == pytest.approx(0.0)  # the planner aborts at once
+
+
+def test_asking_for_a_change_at_every_step_earns_no_more_than_changing_once():
+    """A change takes ~2.5 s; requests while one is under way change nothing (no start)."""
+    dt, change_steps = 0.2, 13
+    every_step = [(dt * k, k % change_steps == 0, False) for k in range(1, 301)]
+    once = [(dt * k, k == 1, False) for k in range(1, 301)]
+    assert exploration_sum(every_step) <= exploration_sum(once) == pytest.approx(CFG.r_exp)
+    assert exploration_sum(every_step) < 0
+
+
+def test_exploration_in_the_reward_comes_from_the_changes_started():
+    s = scene(vehicle(0.0, 1, vid=0), time=0.2)
+    reward = LARLReward(CFG, get_scenario("lane-3-density-1.0"), R_ROI)
+    requested = Transition(s, s, False, True)  # a request that started nothing
+    assert reward(requested)[0]["exploration"] == 0.0
+    assert reward(Transition(s, s, False, True, started_change=True))[0]["exploration"] == CFG.r_exp
+    reward.reset()
+    assert reward(Transition(s, s, False, True, started_change=True))[0]["exploration"] == CFG.r_exp
 
 
 def test_overtake_reward_uses_c_pos_and_c_neg():
     prev = scene(vehicle(100.0, 1, vid=0), vehicle(102.0, 0, vid=1), vehicle(90.0, 2, vid=2))
     ahead = scene(vehicle(104.0, 1, vid=0), vehicle(103.0, 0, vid=1), vehicle(91.0, 2, vid=2))
     behind = scene(vehicle(100.0, 1, vid=0), vehicle(103.0, 0, vid=1), vehicle(101.0, 2, vid=2))
-    assert components(prev, ACTION_KEEP, ahead)["overtake"] == pytest.approx(5.0 * 1 / 10.0)
-    assert components(prev, ACTION_KEEP, behind)["overtake"] == pytest.approx(-0.5 * 1 / 10.0)
+    assert components(prev, ahead)["overtake"] == pytest.approx(5.0 * 1 / 10.0)
+    assert components(prev, behind)["overtake"] == pytest.approx(-0.5 * 1 / 10.0)
 
 
 def test_n_env_from_density():
@@ -51,13 +93,13 @@ def test_n_env_from_density():
 
 def test_collision_reward():
     s = scene(vehicle(0.0, 1, vid=0))
-    assert components(s, ACTION_KEEP, s, collision=True)["collision"] == -2.0
-    assert components(s, ACTION_KEEP, s)["collision"] == 0.0
+    assert components(s, s, collision=True)["collision"] == -2.0
+    assert components(s, s)["collision"] == 0.0
 
 
 def test_longitudinal_ttc_and_distance_ego_lane():
     s = scene(vehicle(0.0, 1, vx=25.0, vid=0), vehicle(30.0, 1, vx=20.0, vid=1))
-    c = components(s, ACTION_KEEP, s)
+    c = components(s, s)
     assert c["lon_ttc"] == pytest.approx(-0.2 / 5.0)  # gap 25 m, closing 5 m/s
     assert c["distance"] == pytest.approx(-0.2 / 25.0 - 0.2 / 30.0)  # ego-lane gap, then d_min
     assert c["lat_ttc"] == 0.0
@@ -67,27 +109,27 @@ def test_target_lane_leader_counts_only_during_a_change():
     keep = scene(vehicle(0.0, 1, vx=25.0, vid=0), vehicle(20.0, 0, vx=25.0, vid=1))
     change = scene(vehicle(0.0, 1, vx=25.0, vid=0), vehicle(20.0, 0, vx=25.0, vid=1), target_lane=0)
     d_min = -0.2 / math.hypot(20.0, 4.0)
-    assert components(keep, ACTION_KEEP, keep)["distance"] == pytest.approx(d_min)
-    c = components(change, ACTION_LEFT, change)
+    assert components(keep, keep)["distance"] == pytest.approx(d_min)
+    c = components(change, change)
     assert c["lon_ttc"] == 0.0  # same speed: not closing
     assert c["distance"] == pytest.approx(-0.2 / 15.0 + d_min)
 
 
 def test_lateral_ttc_and_distance():
     s = scene(vehicle(0.0, 1, vid=0), vehicle(5.0, 2, vy=-1.0, vid=1))
-    c = components(s, ACTION_KEEP, s)
+    c = components(s, s)
     assert c["lat_ttc"] == pytest.approx(-0.2 / 2.0)  # lateral gap 2 m, closing 1 m/s
     assert c["distance"] == pytest.approx(-0.2 / 2.0 - 0.2 / math.hypot(5.0, 4.0))
     outside_roi = scene(vehicle(0.0, 1, vid=0), vehicle(15.0, 2, vy=-1.0, vid=1))
-    assert components(outside_roi, ACTION_KEEP, outside_roi)["lat_ttc"] == 0.0
+    assert components(outside_roi, outside_roi)["lat_ttc"] == 0.0
 
 
 def test_total_is_scaled_into_unit_interval_and_zero_off_road():
     s = scene(vehicle(0.0, 1, vx=25.0, vid=0))
-    c = components(s, ACTION_LEFT, s)
+    c = components(s, s, exploration=CFG.r_exp)
     assert larl_reward(c, True, CFG) == pytest.approx((0.5 + 0.4) / 4.0)
     assert larl_reward(c, False, CFG) == 0.0
-    crash = components(s, ACTION_KEEP, scene(vehicle(0.0, 1, vx=0.0, vid=0), vehicle(2.0, 1, vid=1)), True)
+    crash = components(s, scene(vehicle(0.0, 1, vx=0.0, vid=0), vehicle(2.0, 1, vid=1)), True)
     assert larl_reward(crash, True, CFG) == -1.0
 
 
@@ -99,3 +141,35 @@ def test_simple_reward_equals_highway_envs_own(empty_env):
         result = empty_env.sim.step(control)
         ours = simple_reward(simple_components(result.state, result.collision, not result.offroad, CFG), CFG)
         assert ours == pytest.approx(hw._reward(np.zeros(2)), abs=1e-12)
+
+
+def fixed_behaviour_results(actors: tuple) -> dict[str, dict[str, float]]:
+    """Each fixed behaviour of larl.reward_ranking driven for 20 s from the ego at 25 m/s in lane 1."""
+    from larl.env import LARLEnv
+    from larl.reward_ranking import BEHAVIOURS, drive
+    from larl.scene import Actor, Scene
+
+    start = Scene("fixed-behaviours", 3, 20.0, Actor(1, 100.0, 25.0), actors)
+    env = LARLEnv("lane-3-density-1.0", duration=20.0)
+    results = {}
+    for name, make in BEHAVIOURS.items():
+        env.reset_scene(start)
+        results[name] = drive(env, make(), env.state)
+    env.close()
+    assert all(r["success"] for r in results.values())
+    return results
+
+
+def test_the_reward_ranks_fixed_behaviours_as_a_driver_would():
+    """Behind a car 10 m/s slower with free lanes beside: changing once beats staying behind it and
+    beats weaving (a change request at every step), which gains the same speed at a cost. On an
+    empty road weaving earns the least."""
+    from larl.scene import Actor
+
+    slow = fixed_behaviour_results((Actor(1, 140.0, 15.0),))
+    assert slow["keep"]["return"] < slow["change-once"]["return"]
+    assert slow["change-every-step"]["return"] < slow["change-once"]["return"]
+    assert slow["change-once"]["exploration"] == pytest.approx(CFG.r_exp)
+    assert slow["change-every-step"]["exploration"] < 0 < slow["change-every-step"]["changes started"]
+    empty = fixed_behaviour_results(())
+    assert empty["change-every-step"]["return"] < min(empty["keep"]["return"], empty["change-once"]["return"])

@@ -11,3 +11,48 @@ def test_wilson_interval_known_values_and_edges():
     assert wilson_interval(0, 5)[0] == 0.0 and wilson_interval(5, 5)[1] == 1.0
     with pytest.raises(ValueError):
         wilson_interval(3, 2)
+
+
+def test_mcnemar_exact_known_values():
+    from larl.stats import mcnemar_exact
+
+    a = [True] * 1 + [False] * 9 + [True] * 20  # 1 track only a succeeds on, 9 only b, 20 both
+    b = [False] * 1 + [True] * 9 + [True] * 20
+    only_a, only_b, p = mcnemar_exact(a, b)
+    assert (only_a, only_b) == (1, 9) and p == pytest.approx(22 / 1024)  # R: binom.test(1, 10)$p.value
+    assert mcnemar_exact([False] * 5, [True] * 5)[2] == pytest.approx(2 / 32)
+    assert mcnemar_exact([True, False], [False, True])[2] == 1.0 and mcnemar_exact([True], [True])[2] == 1.0
+    with pytest.raises(ValueError):
+        mcnemar_exact([True], [True, False])
+
+
+def test_paired_difference_interval_covers_the_shift_and_is_reproducible():
+    import numpy as np
+
+    from larl.stats import paired_difference
+
+    rng = np.random.default_rng(1)
+    b = rng.normal(1000.0, 50.0, size=100)
+    a = b + 20.0 + rng.normal(0.0, 5.0, size=100)  # a drives ~20 m farther on every track
+    mean, low, high = paired_difference(a, b)
+    assert low < 20.0 < high and low > 15.0 and mean == pytest.approx(float(np.mean(a - b)))
+    assert paired_difference(a, b) == (mean, low, high)
+    with pytest.raises(ValueError):
+        paired_difference([1.0], [2.0])
+
+
+def test_report_compares_methods_pairwise_over_the_seeds_both_ran():
+    import pandas as pd
+
+    from larl.report import paired_table
+
+    def method(name: str, indices: range, success: list[bool], progress: list[float]) -> pd.DataFrame:
+        return pd.DataFrame({"sim": "highway", "method": name, "scenario": "lane-3-density-3.0",
+                             "index": list(indices), "success": success, "progress": progress})
+
+    tracks = pd.concat([method("LA-RL", range(12), [True] * 12, [1100.0 + i for i in range(12)]),
+                        method("Lane keep + MPC", range(10), [True] * 3 + [False] * 7, [1000.0] * 10)])
+    (row,) = paired_table(tracks, "highway", ["lane-3-density-3.0"]).to_dict("records")
+    assert row["Paired tracks"] == 10 and row["Only A / only B succeeded"] == "7 / 0"  # tracks 10, 11 unpaired
+    assert row["McNemar p"] == f"{2 / 2 ** 7:.3g}" and row["Δ progress A − B [m] [95% CI]"].startswith("+104.5 [")
+    assert paired_table(tracks, "sumo", ["lane-3-density-3.0"]).empty

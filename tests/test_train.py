@@ -6,8 +6,12 @@ import pytest
 import torch
 
 from larl.checkpoint import load_checkpoint
+from larl.env import spaces
+from larl.policy.actor_critic import load_policy
 from larl.policy.backbone import load_model
-from larl.train import main, read_progress
+from larl.reward import LARL_COMPONENTS
+from larl.ship import ship
+from larl.train import main, parse_args, read_progress
 
 TOP = "features_extractor.backbone.trainable.0.gate_up"
 
@@ -15,8 +19,8 @@ TOP = "features_extractor.backbone.trainable.0.gate_up"
 def test_ppo_run_checkpoints_resumes_and_changes_the_trainable_weights(tmp_path):
     out = tmp_path / "run"
     common = ["--n-steps", "64", "--n-epochs", "2"]
-    main(["--scenario", "lane-3-density-1.0", "--vehicles-count", "8", "--timesteps", "192", "--out", str(out),
-          *common])
+    main(["--scenario", "lane-3-density-1.0,lane-3-density-2.0", "--vehicles-count", "8", "--duration", "4",
+          "--timesteps", "192", "--out", str(out), *common])
     first = load_checkpoint(out / "checkpoints" / "last.pt")
     assert first["num_timesteps"] == 192
     top = load_model().model.layers[-1].mlp
@@ -32,6 +36,19 @@ def test_ppo_run_checkpoints_resumes_and_changes_the_trainable_weights(tmp_path)
     progress = read_progress(out)
     assert progress["time/total_timesteps"].tolist() == [64, 128, 192, 256]
     assert "train/policy_gradient_loss" in progress and (out / "training_curve.png").is_file()
+    # 20-step episodes: every update logs each reward component's sum per episode, and the summary its share
+    assert {f"rewards/{name}" for name in LARL_COMPONENTS} <= set(progress)
+    assert progress["rewards/speed"].notna().all()
+    assert "| speed |" in (out / "summary.md").read_text()
+
+    shipped = ship(out, tmp_path / "shipped", seeds_note="Seeds 1 and 2: the same command with --seed 1 / 2.")
+    assert shipped.stat().st_size < 0.5 * (out / "checkpoints" / "last.pt").stat().st_size
+    assert load_checkpoint(shipped)["optimizer"] is None
+    assert "Seeds 1 and 2" in (shipped.parents[1] / "summary.md").read_text()
+    policy = load_policy(shipped, *spaces())
+    assert torch.equal(policy.state_dict()[TOP], second["trainable"][TOP])
+    with pytest.raises(FileExistsError, match="already holds a checkpoint"):
+        ship(out, tmp_path / "shipped")
     assert len(list(out.glob("events.out.tfevents.*"))) >= 1
 
 
@@ -41,3 +58,28 @@ def test_training_runs_on_sumo_with_parallel_processes(tmp_path):
           "--n-steps", "32", "--n-epochs", "1", "--n-envs", "2", "--out", str(out)])  # one libsumo per process
     checkpoint = load_checkpoint(out / "checkpoints" / "last.pt")
     assert checkpoint["num_timesteps"] == 64 and checkpoint["config"]["args"]["sim"] == "sumo"
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["--timesteps", "-10"], "--timesteps must be >= 1"),
+    (["--scenario", "lane-9-density-1.0"], "unknown scenario 'lane-9-density-1.0'"),
+    (["--scenario", "three-lane,three-lane"], "unknown scenario 'three-lane'"),
+    (["--sim", "carla"], "unknown --sim 'carla'"),
+    (["--vehicles-count", "-1"], "--vehicles-count must be >= 0"),
+])
+def test_bad_arguments_are_one_error_line(argv, message, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        parse_args(argv)
+    assert exit_info.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_a_protocol_name_trains_on_its_scenarios():
+    from larl.scenario_mix import ScenarioMix, parse_scenarios
+
+    assert parse_scenarios("three-lane") == ("lane-3-density-1.0", "lane-3-density-2.0", "lane-3-density-3.0")
+    mix = ScenarioMix(parse_scenarios("challenging"), vehicles_count=3)
+    drawn = {mix.reset(seed=seed)[1]["scenario"] for seed in range(12)}
+    assert drawn == set(parse_scenarios("challenging"))  # all three drawn, lanes 4 and 5
+    _, _, _, _, info = mix.step(1)
+    assert info["scenario"] == mix.scenario and mix.env.config.scenario.name == mix.scenario
+    mix.close()

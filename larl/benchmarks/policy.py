@@ -26,6 +26,7 @@ Writes ``eval/results/bench_policy.{md,json}`` and the README block.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import subprocess
 import sys
@@ -243,19 +244,26 @@ class _TrainingClock(BaseCallback):
         self.rollout += time.perf_counter() - self._start
 
 
-def training_throughput(sim: str, steps: int) -> dict[str, float]:
-    """End-to-end PPO training (one env, the paper's batch and epochs, 128-step rollouts) in env
-    steps per second, and the shares of wall time: simulator, planner, model (policy calls during
-    rollouts and the PPO updates), the rest (env bookkeeping, reward, SB3)."""
+def training_throughput(sim: str, steps: int, dtype: str = "bfloat16", compile: bool = False) -> dict[str, float]:
+    """End-to-end PPO training (one env, the paper's batch and epochs, 128-step rollouts; frozen layers
+    in ``dtype``, or compiled with ``--compile``'s int8 weights) in env steps per second, and the
+    shares of wall time: simulator, planner, model (policy calls during rollouts and the PPO updates),
+    the rest (env bookkeeping, reward, SB3). The compilation itself (seconds, ``compile_s``) is not
+    in the rate: it is paid once per training process."""
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from larl.train import TrainArgs, build_model
 
     with tempfile.TemporaryDirectory() as out:
-        args = TrainArgs(sim=sim, timesteps=steps, n_steps=128, out=out)
+        args = TrainArgs(sim=sim, timesteps=steps, n_steps=128, out=out, dtype=dtype)
         env = DummyVecEnv([lambda: Monitor(LARLEnv(args.scenario, simulator=sim))])
-        model = build_model(args, env, Path(out))
+        begin = time.perf_counter()
+        model = build_model(dataclasses.replace(args, compile=compile), env, Path(out))
+        if compile:  # the first decision compiles the graph: leave it out of the rate
+            model.policy.predict(env.reset())
+            model.policy.clear_cache(suffixes=True)
+        compile_s = time.perf_counter() - begin
         clock = _TrainingClock()
         start = time.perf_counter()
         model.learn(total_timesteps=steps, callback=clock)
@@ -264,7 +272,8 @@ def training_throughput(sim: str, steps: int) -> dict[str, float]:
     update = total - clock.rollout
     model_time = update + clock.rollout - clock.simulator - clock.planner
     return {"steps_per_s": steps / total, "simulator": clock.simulator / total, "planner": clock.planner / total,
-            "model": model_time / total, "ppo_update": update / total, "total_s": total}
+            "model": model_time / total, "ppo_update": update / total, "total_s": total,
+            "compile_s": compile_s if compile else 0.0}
 
 
 def training_peak_rss_mib(steps: int) -> float:
@@ -354,7 +363,9 @@ def main() -> None:
     memo = ppo_epoch_seconds(fast, observations, memoised=True)
     recompute = ppo_epoch_seconds(fast, observations, memoised=False)
     peak = training_peak_rss_mib(64)
-    training = {sim: training_throughput(sim, 256) for sim in ("highway", "sumo")}
+    training = {"highway": training_throughput("highway", 256), "sumo": training_throughput("sumo", 256),
+                "highway, fp32 frozen layers": training_throughput("highway", 256, dtype="float32"),
+                "highway, `--compile`": training_throughput("highway", 256, compile=True)}
     first_load, later_load = load_seconds()
 
     steal = steal_share(steal_start)
@@ -412,10 +423,15 @@ def main() -> None:
         "",
         "## End-to-end training (`lane-4-density-2.0`, one env, 256 steps, rollouts of 128, 10 epochs)",
         "",
-        "| simulator | env steps/s | simulator | planner | model (decisions + PPO updates) | of which PPO updates |",
-        "|---|---|---|---|---|---|",
-        *[f"| {sim} | {r['steps_per_s']:.1f} | {r['simulator']:.0%} | {r['planner']:.0%} | {r['model']:.0%} | "
+        "| simulator, frozen layers | env steps/s | vs default | 40,000 steps [h] | simulator | planner | "
+        "model (decisions + PPO updates) | of which PPO updates |",
+        "|---|---|---|---|---|---|---|---|",
+        *[f"| {sim} | {r['steps_per_s']:.1f} | {r['steps_per_s'] / training['highway']['steps_per_s']:.2f}x | "
+          f"{40_000 / r['steps_per_s'] / 3600:.1f} | {r['simulator']:.0%} | {r['planner']:.0%} | {r['model']:.0%} | "
           f"{r['ppo_update']:.0%} |" for sim, r in training.items()],
+        "",
+        f"Default: bf16 frozen layers, eager. `--compile` compiled for "
+        f"{training['highway, `--compile`']['compile_s']:.0f} s before its first step (not in its rate).",
         "",
         "## Memory and load time",
         "",
