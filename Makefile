@@ -80,10 +80,11 @@ report:
 
 # LA-RL training, one checkpoint per protocol (a scenario of the protocol drawn per episode), the paper's
 # 40,000 steps and hyper-parameters; SEED=0 (shipped), 1, 2. A stopped run resumes where it stopped.
-# TRAIN_FLAGS: more larl.train options (e.g. --compile).
+# The frozen layers compiled (int8 weights, --compile): the fastest training here (bench-policy, training rows).
+# TRAIN_FLAGS: more larl.train options.
 SEED ?= 0
 TRAIN_FLAGS ?=
-TRAIN = $(PY) -m larl.train --sim highway --timesteps 40000 --n-envs 2 --seed $(SEED) $(TRAIN_FLAGS)
+TRAIN = $(PY) -m larl.train --sim highway --timesteps 40000 --n-envs 2 --compile --seed $(SEED) $(TRAIN_FLAGS)
 train-three-lane train-challenging: train-%:
 	$(TRAIN) --scenario $* --out runs/$*__larl__seed$(SEED) $(if $(wildcard runs/$*__larl__seed$(SEED)/checkpoints/last.pt),--resume,)
 

@@ -79,7 +79,7 @@ def run_config(spec: RunSpec, checkpoint: dict | None = None) -> dict:
         raise ValueError("the larl decider's run configuration needs its loaded checkpoint, no other does")
     training, digest = None, None
     if checkpoint is not None:
-        training = {key: checkpoint["config"]["args"][key] for key in ("reward", "planner", "scenario", "sim")}
+        training = {key: checkpoint["config"]["args"][key] for key in ("reward", "planner", "scenario", "sim", "seed")}
         digest = hashlib.sha256(Path(spec.checkpoint).read_bytes()).hexdigest()[:16]
     config = {"sim": spec.sim, "decider": spec.decider, "planner_variant": spec.planner,
               "planner": dataclasses.asdict(get_planner_config(spec.planner)),

@@ -99,13 +99,40 @@ def load_tracks(runs: Path = RUNS, shortened: bool = False) -> pd.DataFrame:
     for out, (config, tracks) in configs.items():
         if config.get("duration") is not None and not shortened:
             continue
+        seed = training_seed(config)
         for t in tracks:
-            key = config["sim"], method_label(config), t["scenario"], t["index"]
+            key = config["sim"], method_label(config), t["scenario"], t["index"], seed
             if key in source:  # two configurations of one method (say eager and --compile): never mixed
                 raise ValueError(f"track {key[3]} of {key[2]} for {key[1]} in {key[0]} is in two runs: "
                                  f"{source[key].name} and {out.name}; remove one")
             source[key] = out
-            rows.append({"sim": key[0], "method": key[1], "scenario": key[2], "index": key[3], **t["metrics"]})
+            rows.append({"sim": key[0], "method": key[1], "scenario": key[2], "index": key[3], "training_seed": seed,
+                         **t["metrics"]})
+    return pd.DataFrame(rows)
+
+
+def training_seed(config: dict) -> int:
+    """The training seed of a run's checkpoint (0 for checkpoints that do not record one, and for
+    deciders without training)."""
+    return int((config.get("checkpoint_training") or {}).get("seed") or 0)
+
+
+def seeds_table(tracks: pd.DataFrame) -> pd.DataFrame:
+    """Per simulator, method and scenario trained with several seeds: each seed's success rate and
+    the mean and standard deviation across them (success rate, progress), each seed's over its tracks."""
+    rows = []
+    for (sim, method, scenario), g in tracks.groupby(["sim", "method", "scenario"], sort=False):
+        per_seed = g.groupby("training_seed").agg(sr=("success", "mean"), progress=("progress", "mean"),
+                                                  tracks=("success", "size"))
+        if len(per_seed) < 2:
+            continue
+        sr, progress = 100 * per_seed["sr"], per_seed["progress"]
+        rows.append({"Simulator": sim, "Method": method, "Scenario": scenario,
+                     "Training seeds": ", ".join(str(s) for s in per_seed.index),
+                     "Tracks per seed": ", ".join(str(n) for n in per_seed["tracks"]),
+                     "S.R. per seed [%]": " / ".join(f"{v:.1f}" for v in sr),
+                     "S.R. mean ± sd [%]": f"{sr.mean():.1f} ± {sr.std(ddof=1):.1f}",
+                     "Progress mean ± sd [m]": f"{progress.mean():.0f} ± {progress.std(ddof=1):.0f}"})
     return pd.DataFrame(rows)
 
 
@@ -308,15 +335,19 @@ def taxonomy_table(tracks: pd.DataFrame, scenarios: list[str], dt: float = 0.2) 
 
 def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, shortened: bool = False) -> list[str]:
     """Write every table and figure the runs allow; returns the report as Markdown lines."""
-    tracks = load_tracks(runs, shortened)
-    if tracks.empty:
+    every_seed = load_tracks(runs, shortened)
+    if every_seed.empty:
         raise SystemExit(f"no evaluation runs under {runs}; run `make eval-sumo` / `make eval-cross` first")
+    tracks = every_seed[every_seed["training_seed"] == 0]  # the tables: training seed 0 (the shipped checkpoints)
     agg = aggregate(tracks)
     out.mkdir(parents=True, exist_ok=True)
     for stale in [f for suffix in (".md", ".csv", ".tex", ".png") for f in out.glob(f"*{suffix}")]:
         stale.unlink()  # a table the current runs no longer allow must not survive from older runs
     lines = ["Command: `make report` (`python -m larl.report`), from the runs in `eval/results/runs/` "
              "(each made by the `python -m larl.evaluate` command in its `summary.md`).", ""]
+    seeds = seeds_table(every_seed)
+    if not seeds.empty:
+        lines += write_table("training_seeds", seeds, "Across training seeds (the other tables: seed 0)", out) + [""]
     cross = cross_sim_table(tracks)
     if not cross.empty:
         lines += write_table("cross_sim", cross, "Cross-simulator success rates (same seeds, same initial traffic)",

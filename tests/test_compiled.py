@@ -60,3 +60,9 @@ def test_compiled_frozen_pass_matches_eager_for_batches_and_reuse(bits):
             assert error < 0.02, f"compiled differs from eager by {error:.3f} (relative)"
     assert compiled.reused_tokens > 0
     assert torch._dynamo.utils.counters["stats"]["unique_graphs"] == 2  # no more for any batch, any lengths
+    if bits == 8:  # training (`larl.train --compile`): the trainable top learns from the compiled frozen output
+        sequences = compiled.frozen_sequences([base, base[:3] + (44, 45)])
+        padded = torch.nn.utils.rnn.pad_sequence(sequences, batch_first=True)
+        compiled.top_forward(padded, torch.tensor([len(q) - 1 for q in sequences])).square().sum().backward()
+        assert all(p.grad is not None and p.grad.abs().sum() > 0 for p in compiled.trainable.parameters())
+        assert all(p.grad is None for p in compiled.frozen.parameters())

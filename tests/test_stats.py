@@ -56,3 +56,19 @@ def test_report_compares_methods_pairwise_over_the_seeds_both_ran():
     assert row["Paired tracks"] == 10 and row["Only A / only B succeeded"] == "7 / 0"  # tracks 10, 11 unpaired
     assert row["McNemar p"] == f"{2 / 2 ** 7:.3g}" and row["Δ progress A − B [m] [95% CI]"].startswith("+104.5 [")
     assert paired_table(tracks, "sumo", ["lane-3-density-3.0"]).empty
+
+
+def test_report_spreads_success_across_training_seeds():
+    import pandas as pd
+
+    from larl.report import seeds_table
+
+    def run(seed: int, successes: int) -> pd.DataFrame:
+        return pd.DataFrame({"sim": "highway", "method": "LA-RL", "scenario": "lane-3-density-1.0", "index": range(10),
+                             "training_seed": seed, "success": [True] * successes + [False] * (10 - successes),
+                             "progress": 1000.0 + 10 * seed})
+
+    (row,) = seeds_table(pd.concat([run(0, 10), run(1, 8), run(2, 6)])).to_dict("records")
+    assert row["S.R. per seed [%]"] == "100.0 / 80.0 / 60.0" and row["S.R. mean ± sd [%]"] == "80.0 ± 20.0"
+    assert row["Progress mean ± sd [m]"] == "1010 ± 10"
+    assert seeds_table(run(0, 10)).empty  # one seed: no spread
