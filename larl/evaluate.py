@@ -79,7 +79,7 @@ def run_config(spec: RunSpec, checkpoint: dict | None = None) -> dict:
         raise ValueError("the larl decider's run configuration needs its loaded checkpoint, no other does")
     training, digest = None, None
     if checkpoint is not None:
-        training = {key: checkpoint["config"]["args"][key] for key in ("reward", "planner", "scenario", "sim", "seed")}
+        training = {key: checkpoint["config"]["args"][key] for key in ("reward", "planner", "scenario", "sim")}
         digest = hashlib.sha256(Path(spec.checkpoint).read_bytes()).hexdigest()[:16]
     config = {"sim": spec.sim, "decider": spec.decider, "planner_variant": spec.planner,
               "planner": dataclasses.asdict(get_planner_config(spec.planner)),
@@ -89,7 +89,9 @@ def run_config(spec: RunSpec, checkpoint: dict | None = None) -> dict:
     if spec.compile:  # the compiled kernels (and their weights) round differently from eager bf16: never mixed
         config["compiled_backbone"] = f"{COMPILED_WEIGHTS} weights"
     canonical = json.dumps(config, sort_keys=True)
-    return {**config, "hash": hashlib.sha256(canonical.encode()).hexdigest()[:16]}
+    labels = {} if checkpoint is None else {"checkpoint_seed": checkpoint["config"]["args"]["seed"]}  # the digest
+    # already names the checkpoint: its training seed labels the run (report) and stays out of the hash
+    return {**config, **labels, "hash": hashlib.sha256(canonical.encode()).hexdigest()[:16]}
 
 
 def track_file(out: Path, track: Track) -> Path:

@@ -114,7 +114,7 @@ def load_tracks(runs: Path = RUNS, shortened: bool = False) -> pd.DataFrame:
 def training_seed(config: dict) -> int:
     """The training seed of a run's checkpoint (0 for checkpoints that do not record one, and for
     deciders without training)."""
-    return int((config.get("checkpoint_training") or {}).get("seed") or 0)
+    return int(config.get("checkpoint_seed") or 0)
 
 
 def seeds_table(tracks: pd.DataFrame) -> pd.DataFrame:
