@@ -393,6 +393,20 @@ def parse_args(argv: list[str] | None):
         parser.error("--compile applies to the larl decider only")
     if args.video is not None and len(args.scenario or []) != 1:
         parser.error("--video needs exactly one --scenario")
+    for name in args.scenario or []:
+        try:
+            get_scenario(name)
+        except ValueError as error:
+            parser.error(str(error))
+    args.loaded_checkpoint = None
+    if args.decider == "larl":  # a missing, corrupt or mismatched checkpoint fails here, before any writing
+        from larl.env import spaces
+        from larl.policy.actor_critic import check_checkpoint
+
+        try:
+            args.loaded_checkpoint = check_checkpoint(args.checkpoint, spaces()[0])
+        except (FileNotFoundError, ValueError) as error:
+            parser.error(str(error))
     return args
 
 
@@ -417,12 +431,7 @@ def main(argv: list[str] | None = None):
                    checkpoint=str(args.checkpoint) if args.decider == "larl" else None, compile=args.compile,
                    offroad_fails=not args.offroad_ok)
     tracks = select_tracks(args.protocol, args.scenario, args.tracks)
-    checkpoint = None
-    if spec.decider == "larl":  # a missing, corrupt or mismatched checkpoint fails here, before any writing
-        from larl.env import spaces
-        from larl.policy.actor_critic import check_checkpoint
-
-        checkpoint = check_checkpoint(spec.checkpoint, spaces()[0])
+    checkpoint = args.loaded_checkpoint
     if args.video is not None:
         from larl.render import write_video
 

@@ -57,23 +57,25 @@ def test_a_killed_run_resumes_to_the_same_table(tmp_path, sim):
     assert len(stored["steps"]["x"]) == stored["metrics"]["steps"] == 30  # the whole step log is kept
 
 
-def test_bad_input_is_a_clear_error_and_overwrites_nothing(tmp_path):
+def test_bad_input_is_a_clear_error_and_overwrites_nothing(tmp_path, capsys):
     for bad in (["--decider", "dilu"], ["--protocol", "five-lane"], ["--tracks", "0"], ["--duration", "-1"],
                 ["--decider", "keep", "--compile"]):
         with pytest.raises(SystemExit):
             main([*bad, "--out", str(tmp_path / "x")])
-    with pytest.raises(ValueError, match="lane-7"):
-        main(["--decider", "keep", "--scenario", "lane-7-density-1.0", "--out", str(tmp_path / "x")])
-    with pytest.raises(FileNotFoundError, match="no checkpoint"):
-        main(["--decider", "larl", "--checkpoint", str(tmp_path / "none.pt"), "--out", str(tmp_path / "x")])
+    for bad, message in ((["--decider", "keep", "--scenario", "lane-7-density-1.0"], "unknown scenario 'lane-7"),
+                         (["--decider", "larl", "--checkpoint", str(tmp_path / "none.pt")], "no checkpoint at")):
+        capsys.readouterr()
+        with pytest.raises(SystemExit) as exit_info:  # one argparse error line, exit status 2
+            main([*bad, "--out", str(tmp_path / "x")])
+        assert exit_info.value.code == 2 and f"error: {message}" in capsys.readouterr().err
 
     trained = load_checkpoint(DEFAULT_CHECKPOINT)
     save_checkpoint(tmp_path / "other.pt", trainable=trained["trainable"], optimizer=None,
                     num_timesteps=trained["num_timesteps"], config=trained["config"],
                     observation_dim=trained["observation_dim"] + 10)  # as if trained on another layout
-    with pytest.raises(ValueError, match="observations of size"):
+    with pytest.raises(SystemExit):
         main(["--decider", "larl", "--checkpoint", str(tmp_path / "other.pt"), *SHORT, "--out", str(tmp_path / "y")])
-    assert not (tmp_path / "y").exists()
+    assert "observations of size" in capsys.readouterr().err and not (tmp_path / "y").exists()
 
     out = tmp_path / "run"
     main(["--sim", "sumo", "--decider", "keep", *SHORT, "--out", str(out)])
