@@ -139,6 +139,36 @@ SPAWN_ORACLE_HORIZON = 5.0
 # highway-env's and SUMO's lane keeping leave |vy| ≲ 0.1 m/s, their lane changes move at ~1-2 m/s
 CUT_IN_LATERAL_SPEED = 0.3
 
+# --- the paper's rule-based baselines (larl/so_dm.py, larl/drb_fsm.py) --------------------------
+@dataclass(frozen=True)
+class SODMConfig:
+    """SO-DM, "prioritize increasing speed while keeping safety in mind": a lane's utility is the
+    speed it lets the ego reach, a change needs a safe gap. All [choice]: the paper gives no values."""
+
+    horizon: float = 100.0  # [m] the look-ahead over which a lane's leader counts (the prompt's range)
+    v_desired: float = 30.0  # [m/s] the speed it seeks: the speed limit
+    min_gain: float = 2.0  # [m/s] a change must promise at least this much more speed (no dithering)
+    front_time_gap: float = 1.0  # [s] the target lane's leader at least this far ahead at the ego's speed
+    front_min_gap: float = 10.0  # [m] and at least this bumper gap
+    rear_min_gap: float = 10.0  # [m] the target lane's follower at least this bumper gap behind
+    rear_ttc: float = 3.0  # [s] and not closing in faster than this time to collision
+
+
+@dataclass(frozen=True)
+class DRBFSMConfig:
+    """DRB-FSM, driving behaviours by state transitions: lane keep → prepare (a slower leader ahead,
+    waiting for an acceptable gap) → change → lane keep. All [choice]: the paper gives no values."""
+
+    lookahead: float = 50.0  # [m] a slower leader within this bumper gap makes it prepare a change
+    speed_margin: float = 2.0  # [m/s] "slower": the leader drives this much below the ego and v_desired
+    v_desired: float = 30.0  # [m/s]
+    front_gap: float = 30.0  # [m] gap acceptance: the target lane's leader at least this bumper gap ahead
+    rear_gap: float = 15.0  # [m] and its follower at least this bumper gap behind
+    abort_rear_gap: float = 5.0  # [m] a follower closer than this during the change aborts it
+    accept_time: float = 0.6  # [s] the gap must stay acceptable this long before the change starts
+    prepare_timeout: float = 5.0  # [s] preparing longer than this returns to lane keep
+
+
 # --- SUMO co-simulation (larl/sims/sumo.py, sumo_scenarios/) --------------------------------
 SUMO_LANE_COUNTS = (3, 4, 5)  # networks built by `make sumo-networks`
 

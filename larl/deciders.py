@@ -1,6 +1,7 @@
 """Deciders: batched maps from observations to the lateral action {0 left, 1 keep, 2 right}.
 
-Registered by name (:data:`DECIDERS`, :func:`make_decider`):
+Registered by name in :data:`REGISTRY` (:func:`make_decider` builds one; evaluation, the safety
+suite and the report take names, labels, defaults and needs from it):
 
 - ``larl``: the LLM actor-critic from a checkpoint (greedy action, one batched model call);
 - ``keep``: always lane keep (the planner alone, car-following);
@@ -9,11 +10,19 @@ Registered by name (:data:`DECIDERS`, :func:`make_decider`):
   leader is farther than ``RULE_FRONT_GAP`` and whose follower is farther behind than
   ``RULE_REAR_GAP``; otherwise keep. Lanes are occupied by bodies, not centres: a vehicle
   straddling two lanes (changing) occupies both. A rule baseline in the spirit of the paper's FSM
-  systems.
+  systems;
+- ``so-dm``, ``drb-fsm``: the paper's rule-based baselines (:mod:`larl.so_dm`, :mod:`larl.drb_fsm`),
+  on the planner without slack;
+- ``llm-zero-shot``: SmolLM2 answering the LA-RL prompt without training (:mod:`larl.zero_shot`).
+
+``decide(observations, keys)`` gets, with each batch, a key per row that names its episode, so a
+decider with memory (a state machine) keeps one memory per episode; the others ignore it.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Hashable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
@@ -23,7 +32,6 @@ from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT
 from larl.reward import longitudinal_gap_ttc
 from larl.state import TrafficState, decode
 
-DECIDERS = ("larl", "keep", "rule")
 RULE_LOOKAHEAD = 40.0  # [m] bumper gap to the ego-lane leader that triggers an overtaking check
 RULE_FRONT_GAP = 30.0  # [m] free space needed ahead in the target lane (centre to centre)
 RULE_REAR_GAP = 15.0  # [m] free space needed behind in the target lane (centre to centre)
@@ -32,22 +40,32 @@ RULE_REAR_GAP = 15.0  # [m] free space needed behind in the target lane (centre 
 class Decider(Protocol):
     name: str
 
-    def decide(self, observations: np.ndarray) -> np.ndarray:
-        """Actions (B,) for observations (B, obs_dim)."""
+    def decide(self, observations: np.ndarray, keys: Sequence[Hashable] | None = None) -> np.ndarray:
+        """Actions (B,) for observations (B, obs_dim); ``keys`` (B,) name each row's episode."""
 
 
 class KeepDecider:
     name = "keep"
 
-    def decide(self, observations: np.ndarray) -> np.ndarray:
+    def decide(self, observations: np.ndarray, keys: Sequence[Hashable] | None = None) -> np.ndarray:
         return np.full(len(observations), ACTION_KEEP)
 
 
-class RuleDecider:
-    name = "rule"
+class StateRuleDecider:
+    """A memoryless decider written as ``action(state)`` on the decoded :class:`TrafficState`."""
 
-    def decide(self, observations: np.ndarray) -> np.ndarray:
+    name = "state-rule"
+
+    def decide(self, observations: np.ndarray, keys: Sequence[Hashable] | None = None) -> np.ndarray:
         return np.array([self.action(decode(row)) for row in observations])
+
+    @staticmethod
+    def action(state: TrafficState) -> int:
+        raise NotImplementedError
+
+
+class RuleDecider(StateRuleDecider):
+    name = "rule"
 
     @staticmethod
     def action(state: TrafficState) -> int:
@@ -81,21 +99,71 @@ class PolicyDecider:
         if compile:
             self.policy.compile_backbone()
 
-    def decide(self, observations: np.ndarray) -> np.ndarray:
+    def decide(self, observations: np.ndarray, keys: Sequence[Hashable] | None = None) -> np.ndarray:
         self.policy.clear_cache()  # every observation is new while driving
         return np.argmax(self.policy.action_probabilities(np.asarray(observations)), axis=1)
 
 
+@dataclass(frozen=True)
+class DeciderInfo:
+    """A registered decider: how to build it and what it needs."""
+
+    label: str  # its name in tables
+    build: Callable[..., Decider]  # (observation_space, action_space, checkpoint, compile) -> Decider
+    checkpoint: bool = False  # needs a trained checkpoint (--checkpoint)
+    llm: bool = False  # runs the language model (--compile applies)
+    planner: str = "slack"  # the planner variant it is defined with (evaluation's default)
+
+
+def _policy(observation_space, action_space, checkpoint: Path | None, compile: bool) -> Decider:
+    if checkpoint is None:
+        raise ValueError("the larl decider needs a checkpoint")
+    return PolicyDecider(Path(checkpoint), observation_space, action_space, compile)
+
+
+def _zero_shot(observation_space, action_space, checkpoint: Path | None, compile: bool) -> Decider:
+    from larl.zero_shot import ZeroShotDecider
+
+    return ZeroShotDecider(observation_space, compile=compile)
+
+
+def _so_dm(*_args) -> Decider:
+    from larl.so_dm import SODMDecider
+
+    return SODMDecider()
+
+
+def _drb_fsm(*_args) -> Decider:
+    from larl.drb_fsm import DRBFSMDecider
+
+    return DRBFSMDecider()
+
+
+REGISTRY: dict[str, DeciderInfo] = {
+    "larl": DeciderInfo("LA-RL", _policy, checkpoint=True, llm=True),
+    "keep": DeciderInfo("Lane keep + MPC", lambda *_: KeepDecider()),
+    "rule": DeciderInfo("Rule (gap acceptance) + MPC", lambda *_: RuleDecider()),
+    "so-dm": DeciderInfo("SO-DM System", _so_dm, planner="hard"),
+    "drb-fsm": DeciderInfo("DRB-FSM System", _drb_fsm, planner="hard"),
+    "llm-zero-shot": DeciderInfo("LLM zero-shot + MPC", _zero_shot, llm=True),
+}
+DECIDERS = tuple(REGISTRY)
+
+
+def decider_info(name: str) -> DeciderInfo:
+    """The registry entry of ``name`` (an unknown name is a ``ValueError`` listing the known ones)."""
+    if name not in REGISTRY:
+        raise ValueError(f"unknown decider {name!r}; known: {', '.join(DECIDERS)}")
+    return REGISTRY[name]
+
+
+def decider_label(name: str) -> str:
+    """A decider's name in tables (an unregistered name, as it is)."""
+    return REGISTRY[name].label if name in REGISTRY else name
+
+
 def make_decider(name: str, observation_space, action_space, checkpoint: Path | None = None,
                  compile: bool = False) -> Decider:
-    """The registered decider ``name`` (``larl`` needs ``checkpoint``; ``compile`` compiles its
-    frozen layers)."""
-    if name == "keep":
-        return KeepDecider()
-    if name == "rule":
-        return RuleDecider()
-    if name == "larl":
-        if checkpoint is None:
-            raise ValueError("the larl decider needs a checkpoint")
-        return PolicyDecider(Path(checkpoint), observation_space, action_space, compile)
-    raise ValueError(f"unknown decider {name!r}; known: {', '.join(DECIDERS)}")
+    """The registered decider ``name`` (one that needs a checkpoint gets ``checkpoint``; ``compile``
+    compiles a language model's frozen layers)."""
+    return decider_info(name).build(observation_space, action_space, checkpoint, compile)

@@ -33,7 +33,7 @@ import numpy as np
 from tqdm import tqdm
 
 from larl.config import COMPILED_WEIGHTS, SIMULATORS, SumoConfig, get_planner_config, get_scenario
-from larl.deciders import DECIDERS, make_decider
+from larl.deciders import DECIDERS, decider_info, make_decider
 from larl.metrics import METRICS_VERSION, lane_change_behaviour, step_record, summarise_tracks, track_metrics
 from larl.oracle import spawn_survivable
 from larl.protocols import all_seeds, default_tracks, get_protocol, protocol_names
@@ -75,8 +75,9 @@ def run_config(spec: RunSpec, checkpoint: dict | None = None) -> dict:
 
     For the LA-RL decider, ``checkpoint`` (the loaded file of ``spec.checkpoint``) adds its digest
     and its training reward (the ablation label)."""
-    if (spec.decider == "larl") != (checkpoint is not None):
-        raise ValueError("the larl decider's run configuration needs its loaded checkpoint, no other does")
+    if decider_info(spec.decider).checkpoint != (checkpoint is not None):
+        raise ValueError(f"the {spec.decider} decider's run configuration needs a loaded checkpoint exactly when "
+                         "the decider takes one")
     training, digest = None, None
     if checkpoint is not None:
         training = {key: checkpoint["config"]["args"][key] for key in ("reward", "planner", "scenario", "sim")}
@@ -183,7 +184,8 @@ class Driver:
                            "states": [env.state], "plans": [None], "survivable": survivable})
         while active:
             start = time.perf_counter()
-            actions = self.decider.decide(np.stack([a["obs"] for a in active]))
+            actions = self.decider.decide(np.stack([a["obs"] for a in active]),
+                                          [(a["track"].scenario, a["track"].index) for a in active])
             per_decision = (time.perf_counter() - start) / len(active)
             still = []
             for a, action in zip(active, actions, strict=True):
@@ -363,7 +365,8 @@ def parse_args(argv: list[str] | None):
     parser.add_argument("--protocol", default=None, help=f"one of: {', '.join(protocol_names())} (default: all)")
     parser.add_argument("--scenario", action="append", help="a scenario instead of a protocol (repeatable)")
     parser.add_argument("--tracks", type=int, default=None, help="only the first N tracks of each scenario")
-    parser.add_argument("--planner", default="slack", help="planner variant: slack, less-slack, hard")
+    parser.add_argument("--planner", default=None,
+                        help="planner variant: slack, less-slack, hard (default: the decider's, slack for most)")
     parser.add_argument("--duration", type=float, default=None, help="override the track duration [s]")
     parser.add_argument("--workers", type=int, default=1, help="parallel worker processes")
     parser.add_argument("--batch", type=int, default=4, help="tracks a worker drives together (highway-env)")
@@ -389,8 +392,10 @@ def parse_args(argv: list[str] | None):
             parser.error(f"{name} must be >= 1, got {value}")
     if args.duration is not None and not args.duration > 0:
         parser.error(f"--duration must be positive, got {args.duration}")
-    if args.compile and args.decider != "larl":
-        parser.error("--compile applies to the larl decider only")
+    info = decider_info(args.decider)
+    args.planner = args.planner or info.planner
+    if args.compile and not info.llm:
+        parser.error(f"--compile applies to the language-model deciders only, not {args.decider}")
     if args.video is not None and len(args.scenario or []) != 1:
         parser.error("--video needs exactly one --scenario")
     for name in args.scenario or []:
@@ -399,7 +404,7 @@ def parse_args(argv: list[str] | None):
         except ValueError as error:
             parser.error(str(error))
     args.loaded_checkpoint = None
-    if args.decider == "larl":  # a missing, corrupt or mismatched checkpoint fails here, before any writing
+    if info.checkpoint:  # a missing, corrupt or mismatched checkpoint fails here, before any writing
         from larl.env import spaces
         from larl.policy.actor_critic import check_checkpoint
 
@@ -412,7 +417,8 @@ def parse_args(argv: list[str] | None):
 
 def default_out(spec: RunSpec, protocol: str | None, scenarios: list[str] | None) -> Path:
     scope = protocol or ("+".join(scenarios) if scenarios else "all")
-    variant = ("" if spec.planner == "slack" else f"__{spec.planner}") + ("__compiled" if spec.compile else "")
+    own_planner = spec.planner == decider_info(spec.decider).planner
+    variant = ("" if own_planner else f"__{spec.planner}") + ("__compiled" if spec.compile else "")
     variant += "" if spec.offroad_fails else "__offroad-ok"
     if spec.checkpoint is not None and Path(spec.checkpoint).resolve() != DEFAULT_CHECKPOINT.resolve():
         variant += f"__{checkpoint_label(Path(spec.checkpoint))}"
@@ -428,7 +434,8 @@ def checkpoint_label(path: Path) -> str:
 def main(argv: list[str] | None = None):
     args = parse_args(argv)
     spec = RunSpec(sim=args.sim, decider=args.decider, planner=args.planner, duration=args.duration,
-                   checkpoint=str(args.checkpoint) if args.decider == "larl" else None, compile=args.compile,
+                   checkpoint=str(args.checkpoint) if decider_info(args.decider).checkpoint else None,
+                   compile=args.compile,
                    offroad_fails=not args.offroad_ok)
     tracks = select_tracks(args.protocol, args.scenario, args.tracks)
     checkpoint = args.loaded_checkpoint

@@ -47,6 +47,7 @@ import pandas as pd  # noqa: E402
 
 from larl.before_after import BEFORE_FILE  # noqa: E402
 from larl.benchmarks.common import README  # noqa: E402
+from larl.deciders import REGISTRY, decider_label  # noqa: E402
 from larl.evaluate import RUNS, read_run  # noqa: E402
 from larl.metrics import METRICS_VERSION, REVERSAL_WINDOW, summarise_tracks  # noqa: E402
 from larl.protocols import get_protocol  # noqa: E402
@@ -56,7 +57,6 @@ from larl.tables import markdown_table  # noqa: E402
 from larl.taxonomy import CLASSES  # noqa: E402
 
 REPORT = RUNS.parent / "report"
-DECIDER_LABELS = {"larl": "LA-RL", "keep": "Lane keep + MPC", "rule": "Rule (gap acceptance) + MPC"}
 SHORT_LABELS = {"Lane keep + MPC": "keep", "Rule (gap acceptance) + MPC": "rule"}
 DENSITY_LABELS = {"lane-3-density-1.0": "Low", "lane-3-density-2.0": "Medium", "lane-3-density-3.0": "High"}
 SETTING_LABELS = {"lane-4-density-2.0": "L4-D2.0", "lane-5-density-2.5": "L5-D2.5", "lane-5-density-3.0": "L5-D3.0"}
@@ -75,11 +75,14 @@ QUOTED_EFFICIENCY = {  # (method, scenario) -> (avg driving time [s], control ef
 
 
 def method_label(config: dict) -> str:
-    label = DECIDER_LABELS.get(config["decider"], config["decider"])
+    """A run's method in tables: the decider's registry label, the training reward when it is the
+    ablation's, and the planner variant when it is not the decider's own."""
+    info = REGISTRY.get(config["decider"])
+    label = info.label if info else config["decider"]
     training = config.get("checkpoint_training") or {}
     if training.get("reward") == "simple":
         label += " simple reward"
-    if config.get("planner_variant", "slack") != "slack":
+    if config.get("planner_variant", "slack") != (info.planner if info else "slack"):
         label += f" {config['planner_variant']}"
     return label
 
@@ -301,7 +304,7 @@ def safety_table(directory: Path = SAFETY_DIR) -> pd.DataFrame:
     rows = []
     for (sim, decider, family), g in cases.groupby(["sim", "decider", "family"], sort=False):
         avoid = g[g["oracle_avoidable"]]
-        rows.append({"Simulator": sim, "Decider": DECIDER_LABELS.get(decider, decider), "Family": family,
+        rows.append({"Simulator": sim, "Decider": decider_label(decider), "Family": family,
                      "Cases": len(g), "Avoidable in lane (oracle)": len(avoid),
                      "Collisions, avoidable": int(avoid["collision"].sum()),
                      "Collisions, unavoidable": int(g[~g["oracle_avoidable"]]["collision"].sum()),

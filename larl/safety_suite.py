@@ -187,7 +187,7 @@ def run_case(env, decider, case: Case) -> dict:
     obs, _ = env.reset_scene(case.scene)
     steps, min_gap = [], math.inf
     while True:
-        action = int(decider.decide(obs[None])[0])
+        action = int(decider.decide(obs[None], [case.scene.name])[0])
         obs, _, terminated, truncated, info = env.step(action)
         steps.append(step_record(info, 0.0, env.last_timing["solve"]))
         state = env.state
@@ -205,11 +205,12 @@ def run_case(env, decider, case: Case) -> dict:
 def run_suite(sim: str, decider_name: str, families: list[str] | None = None, checkpoint: Path | None = None,
               compile: bool = False) -> pd.DataFrame:
     """Every case of ``families`` in ``sim`` with the decider; one row per case."""
-    from larl.deciders import make_decider
+    from larl.deciders import decider_info, make_decider
     from larl.env import LARLEnv
 
     selected = cases(families)
-    env = LARLEnv("lane-3-density-1.0", simulator=sim, vehicles_count=0, duration=CASE_DURATION)
+    env = LARLEnv("lane-3-density-1.0", simulator=sim, planner=decider_info(decider_name).planner, vehicles_count=0,
+                  duration=CASE_DURATION)
     decider = make_decider(decider_name, env.observation_space, env.action_space, checkpoint, compile=compile)
     rows = []
     try:
@@ -223,7 +224,7 @@ def run_suite(sim: str, decider_name: str, families: list[str] | None = None, ch
 
 
 def main(argv: list[str] | None = None) -> pd.DataFrame:
-    from larl.deciders import DECIDERS
+    from larl.deciders import DECIDERS, decider_info
     from larl.evaluate import DEFAULT_CHECKPOINT
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -238,7 +239,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
         if family not in FAMILIES:
             parser.error(f"unknown case family {family!r}; known: {', '.join(FAMILIES)}")
     rows = run_suite(args.sim, args.decider, args.family,
-                     args.checkpoint if args.decider == "larl" else None, args.compile)
+                     args.checkpoint if decider_info(args.decider).checkpoint else None, args.compile)
     out = args.out or SAFETY_DIR / f"{args.sim}__{args.decider}.csv"
     out.parent.mkdir(parents=True, exist_ok=True)
     rows.to_csv(out, index=False)

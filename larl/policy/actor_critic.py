@@ -148,26 +148,31 @@ class LLMActorCriticPolicy(ActorCriticPolicy):
         self.features_extractor.clear_cache(suffixes)
 
     def compile_backbone(self, weights: str = COMPILED_WEIGHTS) -> str:
-        """Compile the frozen layers (:meth:`larl.policy.backbone.Backbone.compile_frozen`) with
-        their weights held as ``weights``: "int8" (``--compile``: the fastest on this project's
-        2-core CPU, ``make bench-policy``), "int4" (where the model's lie on a 4-bit grid) or
-        "bf16"; returns a line saying what was compiled."""
-        if weights not in WEIGHT_FORMATS:
-            raise ValueError(f"unknown weight format {weights!r}; known: {', '.join(WEIGHT_FORMATS)}")
-        extractor, bits = self.features_extractor, WEIGHT_FORMATS[weights]
-        fp32 = None if bits is None else load_weights(model_dir(extractor.model))[1]
-        errors = extractor.backbone.compile_frozen(bits, fp32)
-        if bits is None:
-            return "frozen layers compiled (bf16 weights)"
-        total = len(extractor.backbone.frozen) * len(MATRICES)
-        held = f" (largest weight error {max(errors):.2g})" if errors else ""
-        return f"frozen layers compiled: {len(errors)} of {total} weight matrices {weights}{held}, the others bf16"
+        """Compile the frozen layers (:func:`compile_frozen_layers`); a line saying what was compiled."""
+        return compile_frozen_layers(self.features_extractor, weights)
 
     def action_probabilities(self, observations: np.ndarray) -> np.ndarray:
         """π(a|s) for a batch of observations (B, obs_dim), as numpy (B, 3)."""
         with torch.no_grad():
             obs = torch.as_tensor(np.asarray(observations), dtype=torch.float32)
             return self.get_distribution(obs).distribution.probs.numpy()
+
+
+def compile_frozen_layers(extractor: LLMFeaturesExtractor, weights: str = COMPILED_WEIGHTS) -> str:
+    """Compile an extractor's frozen layers (:meth:`larl.policy.backbone.Backbone.compile_frozen`)
+    with their weights held as ``weights``: "int8" (``--compile``: the fastest on this project's
+    2-core CPU, ``make bench-policy``), "int4" (where the model's lie on a 4-bit grid) or "bf16";
+    returns a line saying what was compiled."""
+    if weights not in WEIGHT_FORMATS:
+        raise ValueError(f"unknown weight format {weights!r}; known: {', '.join(WEIGHT_FORMATS)}")
+    bits = WEIGHT_FORMATS[weights]
+    fp32 = None if bits is None else load_weights(model_dir(extractor.model))[1]
+    errors = extractor.backbone.compile_frozen(bits, fp32)
+    if bits is None:
+        return "frozen layers compiled (bf16 weights)"
+    total = len(extractor.backbone.frozen) * len(MATRICES)
+    held = f" (largest weight error {max(errors):.2g})" if errors else ""
+    return f"frozen layers compiled: {len(errors)} of {total} weight matrices {weights}{held}, the others bf16"
 
 
 def check_checkpoint(path, observation_space: spaces.Box) -> dict:
