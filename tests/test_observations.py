@@ -36,3 +36,29 @@ def test_kinematics_pads_missing_vehicles_and_rejects_unknown_features():
     env.close()
     with pytest.raises(ValueError, match="unsupported Kinematics feature"):
         KinematicsConfig(features=("presence", "lat_off"))
+
+
+def test_grayscale_raster_equals_highway_envs_own_frames():
+    from highway_env.envs.common.observation import GrayscaleObservation
+    from highway_env.vehicle.graphics import VehicleGraphics
+
+    from larl.sims.highway_raster import GrayscaleRaster, RasterConfig
+
+    env = LARLEnv("lane-3-density-2.0")
+    env.reset(seed=5)
+    hw = env.sim.env.unwrapped
+    hw.vehicle.color = VehicleGraphics.EGO_COLOR  # larl's ego is a plain Vehicle; highway-v0's an MDPVehicle
+    config = RasterConfig()
+    theirs = GrayscaleObservation(hw, observation_shape=config.observation_shape, stack_size=config.stack_size,
+                                  weights=list(config.weights), scaling=config.scaling)
+    ours = GrayscaleRaster(3, config)
+    for action in [ACTION_LEFT] * 6 + [ACTION_KEEP] * 4:
+        env.step(action)
+        expected = theirs.observe()
+        got = ours.observe(env.sim.state())
+        assert got.shape == expected.shape == (4, 128, 64)
+        assert np.array_equal(got, expected)
+    assert len(np.unique(got[-1])) > 2  # road, lane marks and vehicles: not a blank frame
+    env.close()
+    with pytest.raises(ValueError, match="px high"):
+        GrayscaleRaster(12, config)
