@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 
 .PHONY: setup test lint bench bench-core bench-policy bench-sims bench-eval sumo-networks eval-sumo eval-highway eval-cross \
-	eval-ablation eval-safety report train-three-lane train-challenging ship-checkpoints reward-ranking
+	eval-ablation eval-safety eval-larl eval-larl-seeds report train-three-lane train-challenging ship-checkpoints reward-ranking
 
 setup:
 	$(PYTHON) -m venv $(VENV)
@@ -93,6 +93,21 @@ ship-checkpoints:
 	for p in three-lane challenging; do $(PY) -m larl.ship runs/$${p}__larl__seed0 eval/checkpoints/larl-$${p} --replace \
 		--seeds-note "Training seeds 1 and 2 of this protocol: \`make train-$$p SEED=1\` and \`SEED=2\` (not shipped)." \
 		|| exit 1; done
+
+# each protocol's shipped checkpoint on its protocol in both simulators; training seeds 1 and 2 in highway-env
+# (from their run directories, runs/<protocol>__larl__seed<N>)
+PROTOCOLS = three-lane challenging
+eval-larl:
+	for s in highway sumo; do for p in $(PROTOCOLS); do \
+		$(EVAL_LARL) --sim $$s --protocol $$p --checkpoint eval/checkpoints/larl-$$p/checkpoints/last.pt || exit 1; \
+	done; done
+	$(PY) -m larl.report
+
+eval-larl-seeds:
+	for seed in 1 2; do for p in $(PROTOCOLS); do \
+		$(EVAL_LARL) --sim highway --protocol $$p --checkpoint runs/$${p}__larl__seed$$seed/checkpoints/last.pt || exit 1; \
+	done; done
+	$(PY) -m larl.report
 
 # the LA-RL reward on three fixed behaviours (keep, change once, change at every step), same seeds
 reward-ranking:

@@ -59,6 +59,7 @@ class TrainArgs:
     dtype: str = field(default="bfloat16", metadata={"help": "frozen-layer dtype: bfloat16 or float32"})
     n_steps: int = field(default=PPOConfig.n_steps, metadata={"help": "rollout length per environment"})
     n_epochs: int = field(default=PPOConfig.n_epochs, metadata={"help": "PPO epochs per update"})
+    ent_coef: float = field(default=PPOConfig.ent_coef, metadata={"help": "entropy coefficient c2 (paper: 0)"})
     resume: bool = field(default=False, metadata={"help": "continue the run in --out from its last checkpoint"})
     compile: bool = field(default=False, metadata={"help": "compile the frozen layers (TorchInductor: minutes of "
                                                            "compilation, then faster decisions)"})
@@ -71,13 +72,13 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
         if f.type == "bool":
             parser.add_argument(f"--{f.name.replace('_', '-')}", action="store_true", help=f.metadata["help"])
         else:
-            kind = {"int": int, "str": str}[f.type]
+            kind = {"int": int, "float": float, "str": str}[f.type]
             parser.add_argument(f"--{f.name.replace('_', '-')}", type=kind, default=f.default, help=f.metadata["help"])
     args = TrainArgs(**vars(parser.parse_args(argv)))
     for name in ("timesteps", "n_envs", "n_steps", "n_epochs", "trainable_layers"):
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
-    for name in ("vehicles_count", "duration"):
+    for name in ("vehicles_count", "duration", "ent_coef"):
         if getattr(args, name) < 0:
             parser.error(f"--{name.replace('_', '-')} must be >= 0, got {getattr(args, name)}")
     for name, known in (("sim", SIMULATORS), ("reward", REWARDS), ("planner", PLANNER_VARIANTS)):
@@ -108,7 +109,7 @@ def build_model(args: TrainArgs, env, out: Path) -> PPO:
     ppo = PPOConfig()
     model = PPO(LLMActorCriticPolicy, env, learning_rate=ppo.learning_rate, n_steps=args.n_steps,
                 batch_size=ppo.batch_size, n_epochs=args.n_epochs, gamma=ppo.gamma, gae_lambda=ppo.gae_lambda,
-                clip_range=ppo.clip_range, vf_coef=ppo.vf_coef, ent_coef=ppo.ent_coef,
+                clip_range=ppo.clip_range, vf_coef=ppo.vf_coef, ent_coef=args.ent_coef,
                 max_grad_norm=ppo.max_grad_norm, policy_kwargs=policy_kwargs(args), seed=args.seed, device="cpu",
                 verbose=0)
     model.set_logger(configure(str(out), ["csv", "tensorboard"]))
