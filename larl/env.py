@@ -1,7 +1,9 @@
 """Gymnasium environment: a lateral action → MPC-DCBF planner → one control step of a simulator.
 
 ``gymnasium.make("larl/LARL-v0", scenario="lane-4-density-2.0", simulator="highway")``.
-Actions: ``Discrete(3)`` = 0 left change, 1 lane keep, 2 right change. Observation: the float64
+Actions (``actions="lateral"``, default): ``Discrete(3)`` = 0 left change, 1 lane keep, 2 right
+change, through the MPC-DCBF planner; ``actions="meta"``: highway-env's five meta-actions through
+its low-level controller (:mod:`larl.action_layers`). Observation: the float64
 array encoding of the ``TrafficState`` (:func:`larl.state.encode`). Each step returns in
 ``info`` what the metrics need (see :meth:`LARLEnv.step`), including the neighbours that matter
 and, at a collision, the partner's relative geometry (:mod:`larl.step_log`); wall-clock timings of
@@ -19,9 +21,8 @@ import time
 import gymnasium as gym
 import numpy as np
 
+from larl.action_layers import ACTION_LAYERS
 from larl.config import EnvConfig, ObservationConfig, PlannerConfig, RewardConfig, get_planner_config, get_scenario
-from larl.planner.mpc_dcbf import MPCDCBFPlanner
-from larl.planner.reference import ReferenceTracker
 from larl.reward import REWARD_CLASSES, Transition, longitudinal_gap_ttc
 from larl.scene import Scene
 from larl.sims import make_simulator
@@ -29,10 +30,12 @@ from larl.state import TrafficState, encode, observation_size
 from larl.step_log import collision_geometry, neighbours
 
 
-def spaces(max_vehicles: int = ObservationConfig.max_vehicles) -> tuple[gym.spaces.Box, gym.spaces.Discrete]:
+def spaces(max_vehicles: int = ObservationConfig.max_vehicles,
+           actions: str = "lateral") -> tuple[gym.spaces.Box, gym.spaces.Discrete]:
     """(observation space, action space) of a :class:`LARLEnv`, without building a simulator."""
     size = observation_size(max_vehicles)
-    return gym.spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64), gym.spaces.Discrete(3)
+    n = len(ACTION_LAYERS[actions].names)
+    return gym.spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64), gym.spaces.Discrete(n)
 
 
 class LARLEnv(gym.Env):
@@ -40,8 +43,11 @@ class LARLEnv(gym.Env):
 
     def __init__(self, scenario: str = "lane-3-density-1.0", simulator: str = "highway", reward: str = "larl",
                  planner: str | PlannerConfig = "slack", max_vehicles: int | None = None,
-                 reward_config: RewardConfig | None = None, **scenario_overrides: object) -> None:
+                 reward_config: RewardConfig | None = None, actions: str = "lateral",
+                 **scenario_overrides: object) -> None:
         super().__init__()
+        if actions not in ACTION_LAYERS:
+            raise ValueError(f"unknown action layer {actions!r}; known: {', '.join(ACTION_LAYERS)}")
         planner_config = planner if isinstance(planner, PlannerConfig) else get_planner_config(planner)
         observation = ObservationConfig(**({} if max_vehicles is None else {"max_vehicles": max_vehicles}))
         self.config = EnvConfig(scenario=get_scenario(scenario, **scenario_overrides), simulator=simulator,
@@ -50,11 +56,10 @@ class LARLEnv(gym.Env):
         scenario_config, cfg = self.config.scenario, self.config.planner
         if not math.isclose(scenario_config.dt, cfg.dt):
             raise ValueError(f"planner Δt {cfg.dt} s differs from the scenario's control step {scenario_config.dt} s")
-        self.sim = make_simulator(simulator, scenario_config, (cfg.a_min, cfg.a_max, cfg.steer_max))
-        self.planner = MPCDCBFPlanner(cfg)
-        self.tracker = ReferenceTracker(cfg)
+        self.actions = ACTION_LAYERS[actions](cfg)
+        self.sim = make_simulator(simulator, scenario_config, self.actions.limits)
         self.reward = REWARD_CLASSES[reward](self.config.reward_config, scenario_config, cfg.r_roi)
-        self.observation_space, self.action_space = spaces(observation.max_vehicles)
+        self.observation_space, self.action_space = spaces(observation.max_vehicles, actions)
         self.state: TrafficState | None = None
         self._steps = 0
         self._prev_accel = 0.0
@@ -77,8 +82,7 @@ class LARLEnv(gym.Env):
     def _begin(self, state: TrafficState) -> np.ndarray:
         """Start an episode at ``state``: fresh reference, planner and counters; its observation."""
         self.state = state
-        self.tracker.reset(state)
-        self.planner.reset()
+        self.actions.reset(state)
         self.reward.reset()
         self._steps, self._prev_accel = 0, 0.0
         return self._observe()
@@ -87,45 +91,41 @@ class LARLEnv(gym.Env):
         if self.state is None:
             raise RuntimeError("call reset() before step()")
         if not self.action_space.contains(action):
-            raise ValueError(f"invalid action {action!r}; expected 0 (left), 1 (keep) or 2 (right)")
+            names = ", ".join(f"{i} ({name})" for i, name in enumerate(self.actions.names))
+            raise ValueError(f"invalid action {action!r}; expected {names}")
         action = int(action)
         prev = self.state
-        ref = self.tracker.update(action, prev)
-        started_change = ref.started_change
         start = time.perf_counter()
-        plan = self.planner.plan(prev, ref)
-        if plan.diagnostics.aborted:  # the target lane is blocked: back to the origin lane
-            ref = self.tracker.abort(prev, illegal=ref.illegal, aborted_change=True)
+        act = self.actions(action, prev)
         planned = time.perf_counter()
-        result = self.sim.step(plan.control)
+        result = self.sim.step(act.control)
         self.last_timing = {"planner": planned - start, "simulator": time.perf_counter() - planned,
-                            "solve": plan.diagnostics.solve_time}
-        self.state = dataclasses.replace(result.state, target_lane=self.tracker.target_lane)
+                            "solve": act.solve_time}
+        self.state = dataclasses.replace(result.state, target_lane=act.target_lane)
         self._steps += 1
         rewards, reward = self.reward(Transition(prev, self.state, result.collision, not result.offroad,
-                                                 started_change, ref.aborted_change))
+                                                 act.started_change, act.aborted_change))
         ego, dt = self.state.ego, self.config.scenario.dt
         leader = self.state.leader(self.state.lane_of(ego.y))
         gap, ttc = longitudinal_gap_ttc(ego, leader) if leader is not None else (math.inf, math.inf)
-        diag = plan.diagnostics
         info = {
             "time": self.state.time, "x": ego.x, "y": ego.y, "speed": ego.speed, "vx": ego.vx,
-            "heading": ego.heading, "lane": self.state.lane_of(ego.y), "target_lane": self.tracker.target_lane,
-            "action": action, "acceleration": plan.control.acceleration, "steering": plan.control.steering,
-            "jerk": (plan.control.acceleration - self._prev_accel) / dt,
-            "leader_gap": gap, "ttc": ttc, "slack_lon": diag.slack_lon, "slack_lat": diag.slack_lat,
-            "planner_status": diag.status, "unsolvable": not diag.solved,
-            "illegal_action": ref.illegal, "started_change": started_change,
-            "aborted_change": ref.aborted_change, "planner_aborted": plan.diagnostics.aborted,
+            "heading": ego.heading, "lane": self.state.lane_of(ego.y), "target_lane": act.target_lane,
+            "action": action, "acceleration": act.control.acceleration, "steering": act.control.steering,
+            "jerk": (act.control.acceleration - self._prev_accel) / dt,
+            "leader_gap": gap, "ttc": ttc, "slack_lon": act.slack_lon, "slack_lat": act.slack_lat,
+            "planner_status": act.status, "unsolvable": not act.solved,
+            "illegal_action": act.illegal, "started_change": act.started_change,
+            "aborted_change": act.aborted_change, "planner_aborted": act.planner_aborted,
             "changing": self.state.changing,
             "min_other_speed": min((v.speed for v in self.state.others), default=None),
             "collision": result.collision, "offroad": result.offroad,
             "neighbours": neighbours(self.state),
             "collision_with": collision_geometry(self.state, result.collision_partner) if result.collision else None,
             "control_clipped": bool(result.info.get("control_clipped", False)),
-            "rewards": rewards, "plan": diag.trajectory,
+            "rewards": rewards, "plan": act.trajectory,
         }
-        self._prev_accel = plan.control.acceleration
+        self._prev_accel = act.control.acceleration
         terminated = bool(result.collision)
         truncated = self._steps >= self.config.scenario.steps
         return self._observe(), float(reward), terminated, truncated, info

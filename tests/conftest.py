@@ -45,8 +45,7 @@ def place(env: LARLEnv, ego: tuple[float, int, float], others: list[tuple[float,
     placed = [Vehicle(road, np.array([x, 4.0 * lane]), 0.0, speed) for x, lane, speed in others]
     road.vehicles = [ego_vehicle, *placed]
     env.state = dataclasses.replace(env.sim.state(), target_lane=ego[1])
-    env.tracker.reset(env.state)
-    env.planner.reset()
+    env.actions.reset(env.state)
     return placed
 
 

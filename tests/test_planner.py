@@ -19,8 +19,8 @@ def test_ego_never_hits_a_leader_braking_hard_and_slack_is_zero_while_feasible(e
     feasible_steps, slack_when_feasible, min_gap = 0, 0.0, np.inf
     for _ in range(60):
         leader.act({"acceleration": max(-8.0, -leader.speed / 0.2), "steering": 0.0})
-        hard.u_prev = empty_env.planner.u_prev.copy()  # same problem as the slack planner's
-        hard_feasible = hard.plan(empty_env.state, empty_env.tracker.update(ACTION_KEEP, empty_env.state)
+        hard.u_prev = empty_env.actions.planner.u_prev.copy()  # same problem as the slack planner's
+        hard_feasible = hard.plan(empty_env.state, empty_env.actions.tracker.update(ACTION_KEEP, empty_env.state)
                                   ).diagnostics.solved
         _, _, terminated, _, info = empty_env.step(ACTION_KEEP)
         assert not info["collision"] and not terminated

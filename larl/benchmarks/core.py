@@ -33,15 +33,15 @@ def record_episodes(seeds: list[int]) -> tuple[list, list, dict[str, list[float]
     """Drive random-policy episodes; return (QP arguments, states, per-step timings)."""
     env = LARLEnv("lane-4-density-2.0")
     problems, states, timings = [], [], {"planner": [], "simulator": [], "step": []}
-    original = env.planner.plan
+    original = env.actions.planner.plan
 
     def recording_plan(state, ref):
-        args, _, _ = env.planner.problem(state, ref)
+        args, _, _ = env.actions.planner.problem(state, ref)
         problems.append({k: np.array(v) for k, v in args.items()})
         states.append(state)
         return original(state, ref)
 
-    env.planner.plan = recording_plan
+    env.actions.planner.plan = recording_plan
     rng = np.random.default_rng(0)
     for seed in tqdm(seeds, desc="episodes (random lateral policy)"):
         env.reset(seed=seed)
