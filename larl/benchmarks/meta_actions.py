@@ -1,8 +1,9 @@
 """larl's meta-action controller against highway-env's own meta-action vehicle
 (``python -m larl.benchmarks.meta_actions``): the same seeds and actions, the ego's trajectory.
 
-Writes ``eval/results/meta_actions.md``: per seed (with few background vehicles: the fixed actions are blind), the largest differences of the ego's x, y and
-speed and the time each takes to finish its first lane change (|y − target centre| < 0.3 m).
+Writes ``eval/results/meta_actions.md``: per seed (with few background vehicles: the fixed actions
+are blind), the largest differences of the ego's x, y and speed, up to the first crash of either,
+and the time each takes to finish its first lane change (|y − target centre| < 0.3 m).
 """
 
 from __future__ import annotations
