@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 
 .PHONY: setup test lint bench bench-core bench-policy bench-sims bench-eval sumo-networks eval-sumo eval-highway eval-cross \
-	eval-ablation eval-safety eval-larl eval-larl-seeds report train-three-lane train-challenging ship-checkpoints reward-ranking
+	eval-ablation eval-safety eval-larl eval-larl-seeds report train-three-lane train-challenging train-baselines ship-checkpoints reward-ranking
 
 setup:
 	$(PYTHON) -m venv $(VENV)
@@ -87,6 +87,15 @@ TRAIN_FLAGS ?=
 TRAIN = $(PY) -m larl.train --sim highway --timesteps 40000 --n-envs 2 --compile --seed $(SEED) $(TRAIN_FLAGS)
 train-three-lane train-challenging: train-%:
 	$(TRAIN) --scenario $* --out runs/$*__larl__seed$(SEED) $(if $(wildcard runs/$*__larl__seed$(SEED)/checkpoints/last.pt),--resume,)
+
+# the paper's RL baselines (DQN/PPO on meta-actions, highway-env's reference hyper-parameters and
+# reward), one model per protocol, 20,000 steps (the reference scripts' budget; about an hour here)
+BASELINE_ALGOS = dqn-mlp dqn-cnn ppo-mlp
+BASELINE_STEPS ?= 20000
+train-baselines:
+	for a in $(BASELINE_ALGOS); do for p in $(PROTOCOLS); do out=runs/$${p}__$${a}__seed$(SEED); \
+		$(PY) -m larl.train --algo $$a --sim highway --scenario $$p --timesteps $(BASELINE_STEPS) --seed $(SEED) \
+		--out $$out $$( [ -f $$out/checkpoints/last.pt ] && echo --resume ) || exit 1; done; done
 
 # seed 0 of each protocol's run → eval/checkpoints/larl-<protocol> (no optimizer state)
 ship-checkpoints:

@@ -32,6 +32,7 @@ from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT
 from larl.reward import longitudinal_gap_ttc
 from larl.state import TrafficState, decode
 
+MAX_EPISODES = 4096  # episodes a decider with memory remembers at once (the oldest are forgotten first)
 RULE_LOOKAHEAD = 40.0  # [m] bumper gap to the ego-lane leader that triggers an overtaking check
 RULE_FRONT_GAP = 30.0  # [m] free space needed ahead in the target lane (centre to centre)
 RULE_REAR_GAP = 15.0  # [m] free space needed behind in the target lane (centre to centre)
@@ -113,6 +114,7 @@ class DeciderInfo:
     checkpoint: bool = False  # needs a trained checkpoint (--checkpoint)
     llm: bool = False  # runs the language model (--compile applies)
     planner: str = "slack"  # the planner variant it is defined with (evaluation's default)
+    actions: str = "lateral"  # its action layer (larl.action_layers): lateral decisions, or meta-actions
 
 
 def _policy(observation_space, action_space, checkpoint: Path | None, compile: bool) -> Decider:
@@ -139,6 +141,14 @@ def _drb_fsm(*_args) -> Decider:
     return DRBFSMDecider()
 
 
+def _baseline(observation_space, action_space, checkpoint: Path | None, compile: bool) -> Decider:
+    from larl.baselines import BaselineDecider
+
+    if checkpoint is None:
+        raise ValueError("an RL baseline needs a checkpoint")
+    return BaselineDecider(Path(checkpoint), observation_space, action_space)
+
+
 REGISTRY: dict[str, DeciderInfo] = {
     "larl": DeciderInfo("LA-RL", _policy, checkpoint=True, llm=True),
     "keep": DeciderInfo("Lane keep + MPC", lambda *_: KeepDecider()),
@@ -146,6 +156,9 @@ REGISTRY: dict[str, DeciderInfo] = {
     "so-dm": DeciderInfo("SO-DM System", _so_dm, planner="hard"),
     "drb-fsm": DeciderInfo("DRB-FSM System", _drb_fsm, planner="hard"),
     "llm-zero-shot": DeciderInfo("LLM zero-shot + MPC", _zero_shot, llm=True),
+    "dqn-mlp": DeciderInfo("DQN (MLP)", _baseline, checkpoint=True, actions="meta"),
+    "dqn-cnn": DeciderInfo("DQN (CNN)", _baseline, checkpoint=True, actions="meta"),
+    "ppo-mlp": DeciderInfo("PPO (MLP)", _baseline, checkpoint=True, actions="meta"),
 }
 DECIDERS = tuple(REGISTRY)
 
@@ -155,6 +168,24 @@ def decider_info(name: str) -> DeciderInfo:
     if name not in REGISTRY:
         raise ValueError(f"unknown decider {name!r}; known: {', '.join(DECIDERS)}")
     return REGISTRY[name]
+
+
+def check_decider_checkpoint(name: str, path: Path) -> dict:
+    """The checkpoint at ``path``, loaded and checked to belong to decider ``name`` (a missing or corrupt
+    file, another method's checkpoint or another observation layout: a clear error)."""
+    from larl.checkpoint import load_checkpoint
+
+    if name == "larl":
+        from larl.env import spaces
+        from larl.policy.actor_critic import check_checkpoint
+
+        checkpoint = check_checkpoint(path, spaces()[0])
+    else:
+        checkpoint = load_checkpoint(path)
+    method = checkpoint["config"].get("method", "ppo-llm")
+    if method != ("ppo-llm" if name == "larl" else name):
+        raise ValueError(f"{path} is a checkpoint of {method}, not of the {name} decider")
+    return checkpoint
 
 
 def decider_label(name: str) -> str:

@@ -26,11 +26,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT, CONTROL_STEP, DRBFSMConfig
+from larl.deciders import MAX_EPISODES
 from larl.lane_gaps import lane_gaps
 from larl.state import TrafficState, decode
 
 KEEP, PREPARE, CHANGE = "keep", "prepare", "change"
-MAX_EPISODES = 4096  # episodes remembered at once (the oldest are forgotten first)
 
 
 @dataclass

@@ -33,7 +33,7 @@ import numpy as np
 from tqdm import tqdm
 
 from larl.config import COMPILED_WEIGHTS, SIMULATORS, SumoConfig, get_planner_config, get_scenario
-from larl.deciders import DECIDERS, decider_info, make_decider
+from larl.deciders import DECIDERS, check_decider_checkpoint, decider_info, make_decider
 from larl.metrics import METRICS_VERSION, lane_change_behaviour, step_record, summarise_tracks, track_metrics
 from larl.oracle import spawn_survivable
 from larl.protocols import all_seeds, default_tracks, get_protocol, protocol_names
@@ -67,7 +67,8 @@ class RunSpec:
         from larl.env import LARLEnv
 
         overrides = {} if self.duration is None else {"duration": self.duration}
-        return LARLEnv(scenario, simulator=self.sim, planner=self.planner, **overrides)
+        return LARLEnv(scenario, simulator=self.sim, planner=self.planner, actions=decider_info(self.decider).actions,
+                       **overrides)
 
 
 def run_config(spec: RunSpec, checkpoint: dict | None = None) -> dict:
@@ -405,11 +406,8 @@ def parse_args(argv: list[str] | None):
             parser.error(str(error))
     args.loaded_checkpoint = None
     if info.checkpoint:  # a missing, corrupt or mismatched checkpoint fails here, before any writing
-        from larl.env import spaces
-        from larl.policy.actor_critic import check_checkpoint
-
         try:
-            args.loaded_checkpoint = check_checkpoint(args.checkpoint, spaces()[0])
+            args.loaded_checkpoint = check_decider_checkpoint(args.decider, args.checkpoint)
         except (FileNotFoundError, ValueError) as error:
             parser.error(str(error))
     return args

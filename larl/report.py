@@ -80,7 +80,7 @@ def method_label(config: dict) -> str:
     info = REGISTRY.get(config["decider"])
     label = info.label if info else config["decider"]
     training = config.get("checkpoint_training") or {}
-    if training.get("reward") == "simple":
+    if config["decider"] == "larl" and training.get("reward") == "simple":  # the baselines train on it anyway
         label += " simple reward"
     if config.get("planner_variant", "slack") != (info.planner if info else "slack"):
         label += f" {config['planner_variant']}"

@@ -50,7 +50,7 @@ class ScenarioMix(gym.Env):
             get_scenario(name)
         self.env_kwargs = env_kwargs
         max_vehicles = env_kwargs.get("max_vehicles") or ObservationConfig.max_vehicles
-        self.observation_space, self.action_space = spaces(max_vehicles)
+        self.observation_space, self.action_space = spaces(max_vehicles, env_kwargs.get("actions", "lateral"))
         self.env: LARLEnv | None = None
         self.scenario: str | None = None
 

@@ -31,6 +31,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 from tqdm import tqdm
 
+from larl.baselines import BASELINES, BaselineObservation, baseline, sb3_class
 from larl.checkpoint import load_checkpoint, save_checkpoint
 from larl.config import PLANNER_VARIANTS, REWARDS, SIMULATORS, PPOConfig
 from larl.policy.actor_critic import LLMActorCriticPolicy
@@ -38,10 +39,14 @@ from larl.scenario_mix import ScenarioMix, parse_scenarios
 from larl.tables import markdown_table
 
 CHECKPOINT = Path("checkpoints") / "last.pt"
+ALGOS = ("ppo-llm", *BASELINES)
+SAVE_EVERY = 1000  # [steps] at most this far apart between checkpoints (PPO: after every update)
 
 
 @dataclass
 class TrainArgs:
+    algo: str = field(default="ppo-llm", metadata={
+        "help": "ppo-llm (LA-RL) or an RL baseline on meta-actions: " + ", ".join(BASELINES)})
     sim: str = field(default="highway", metadata={"help": f"simulator: {', '.join(SIMULATORS)}"})
     scenario: str = field(default="lane-4-density-2.0", metadata={
         "help": "scenario, comma-separated scenarios or a protocol (three-lane, challenging); one is drawn per "
@@ -49,7 +54,9 @@ class TrainArgs:
     timesteps: int = field(default=40_000, metadata={"help": "total environment steps (paper: 40,000)"})
     out: str = field(default="", metadata={"help": "run directory (default runs/<scenario>__larl__<seed>__<time>)"})
     seed: int = field(default=0, metadata={"help": "seed of torch, numpy and the environments"})
-    reward: str = field(default="larl", metadata={"help": f"reward: {', '.join(REWARDS)} (simple = ablation)"})
+    reward: str = field(default="", metadata={
+        "help": f"reward: {', '.join(REWARDS)} (default: larl for ppo-llm, where simple is the ablation; simple, "
+                "highway-env's, for the baselines as in highway-env's scripts)"})
     planner: str = field(default="slack", metadata={"help": f"planner variant: {', '.join(PLANNER_VARIANTS)}"})
     n_envs: int = field(default=1, metadata={"help": "parallel environment processes"})
     vehicles_count: int = field(default=0, metadata={"help": "background vehicles (0 = the scenario's)"})
@@ -81,6 +88,11 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
     for name in ("vehicles_count", "duration", "ent_coef"):
         if getattr(args, name) < 0:
             parser.error(f"--{name.replace('_', '-')} must be >= 0, got {getattr(args, name)}")
+    if args.algo not in ALGOS:
+        parser.error(f"unknown --algo {args.algo!r}; known: {', '.join(ALGOS)}")
+    if args.algo != "ppo-llm" and args.compile:
+        parser.error("--compile applies to ppo-llm (the language model) only")
+    args.reward = args.reward or ("larl" if args.algo == "ppo-llm" else "simple")
     for name, known in (("sim", SIMULATORS), ("reward", REWARDS), ("planner", PLANNER_VARIANTS)):
         if getattr(args, name) not in known:
             parser.error(f"unknown --{name} {getattr(args, name)!r}; known: {', '.join(known)}")
@@ -96,8 +108,12 @@ def make_env(args: TrainArgs):
     def thunk():
         overrides = {key: value for key, value in (("vehicles_count", args.vehicles_count),
                                                    ("duration", float(args.duration))) if value}
-        return Monitor(ScenarioMix(parse_scenarios(args.scenario), simulator=args.sim, reward=args.reward,
-                                   planner=args.planner, **overrides))
+        if args.algo == "ppo-llm":
+            return Monitor(ScenarioMix(parse_scenarios(args.scenario), simulator=args.sim, reward=args.reward,
+                                       planner=args.planner, **overrides))
+        mix = ScenarioMix(parse_scenarios(args.scenario), simulator=args.sim, reward=args.reward,
+                          planner=args.planner, actions="meta", **overrides)
+        return Monitor(BaselineObservation(mix, baseline(args.algo).observation))
     return thunk
 
 
@@ -105,7 +121,13 @@ def policy_kwargs(args: TrainArgs) -> dict:
     return {"model": args.model or None, "trainable_layers": args.trainable_layers, "dtype": args.dtype}
 
 
-def build_model(args: TrainArgs, env, out: Path) -> PPO:
+def build_model(args: TrainArgs, env, out: Path):
+    if args.algo != "ppo-llm":  # a baseline: highway-env's reference hyper-parameters
+        spec = baseline(args.algo)
+        model = sb3_class(spec.algo)(spec.policy, env, seed=args.seed, device="cpu", verbose=0,
+                                     **spec.hyperparameters)
+        model.set_logger(configure(str(out), ["csv", "tensorboard"]))
+        return model
     ppo = PPOConfig()
     model = PPO(LLMActorCriticPolicy, env, learning_rate=ppo.learning_rate, n_steps=args.n_steps,
                 batch_size=ppo.batch_size, n_epochs=args.n_epochs, gamma=ppo.gamma, gae_lambda=ppo.gae_lambda,
@@ -132,18 +154,23 @@ class TrainCallback(BaseCallback):
         self.bar: tqdm | None = None
         self._unsolvable: np.ndarray | None = None
         self._started = False
+        self._saved_at = 0
 
     def _on_training_start(self) -> None:
-        self.bar = tqdm(total=self.total, initial=self.model.num_timesteps, unit="step", desc="PPO", dynamic_ncols=True)
+        self.bar = tqdm(total=self.total, initial=self.model.num_timesteps, unit="step", desc=self.args.algo,
+                        dynamic_ncols=True)
         self._unsolvable = np.zeros(self.training_env.num_envs, dtype=bool)
         self._episode_sums = [{} for _ in range(self.training_env.num_envs)]
 
     def _on_rollout_start(self) -> None:
-        # runs after the previous PPO update: the weights on disk match num_timesteps
-        if self._started:
+        # runs after the previous update: the weights on disk match num_timesteps (DQN updates every
+        # step: it saves every SAVE_EVERY steps)
+        due = self.args.algo == "ppo-llm" or self.model.num_timesteps - self._saved_at >= SAVE_EVERY
+        if self._started and due:
             self.save()
         self._started = True
-        self.model.policy.clear_cache()
+        if isinstance(self.model.policy, LLMActorCriticPolicy):
+            self.model.policy.clear_cache()
 
     def _on_step(self) -> bool:
         for i, (info, done) in enumerate(zip(self.locals["infos"], self.locals["dones"], strict=True)):
@@ -177,10 +204,13 @@ class TrainCallback(BaseCallback):
 
     def save(self) -> None:
         policy = self.model.policy
-        save_checkpoint(self.out / CHECKPOINT, trainable=policy.trainable_state_dict(),
+        llm = isinstance(policy, LLMActorCriticPolicy)
+        save_checkpoint(self.out / CHECKPOINT, trainable=policy.trainable_state_dict() if llm else policy.state_dict(),
                         optimizer=policy.optimizer.state_dict(), num_timesteps=self.model.num_timesteps,
-                        config={"args": dataclasses.asdict(self.args), "policy_kwargs": policy_kwargs(self.args)},
+                        config={"args": dataclasses.asdict(self.args), "method": self.args.algo,
+                                "policy_kwargs": policy_kwargs(self.args) if llm else {}},
                         observation_dim=int(np.prod(policy.observation_space.shape)))
+        self._saved_at = self.model.num_timesteps
         plot_training_curve(self.out)
         write_summary(self.out, self.model.num_timesteps)
 
@@ -272,7 +302,8 @@ def resolve_run(args: TrainArgs) -> tuple[TrainArgs, Path, dict | None]:
         return (dataclasses.replace(saved, timesteps=args.timesteps, resume=True, out=str(out), compile=args.compile),
                 out, checkpoint)
     name = args.scenario.replace(",", "+")
-    out = Path(args.out or f"runs/{name}__larl__{args.seed}__{time.strftime('%Y%m%d-%H%M%S')}")
+    method = "larl" if args.algo == "ppo-llm" else args.algo
+    out = Path(args.out or f"runs/{name}__{method}__{args.seed}__{time.strftime('%Y%m%d-%H%M%S')}")
     if (out / CHECKPOINT).exists():
         raise SystemExit(f"{out} already holds a run; pass --resume to continue it or choose another --out")
     return args, out, None
@@ -289,8 +320,11 @@ def train(args: TrainArgs) -> Path:
     vec_cls = SubprocVecEnv if args.n_envs > 1 else DummyVecEnv
     env = vec_cls([make_env(args) for _ in range(args.n_envs)])
     model = build_model(args, env, out)
-    if checkpoint is not None:
-        model.policy.load_trainable_state_dict(checkpoint["trainable"])
+    if checkpoint is not None:  # a baseline's replay buffer is not kept: DQN resumes with an empty one
+        if args.algo == "ppo-llm":
+            model.policy.load_trainable_state_dict(checkpoint["trainable"])
+        else:
+            model.policy.load_state_dict(checkpoint["trainable"])
         if checkpoint["optimizer"] is not None:  # a shipped checkpoint (larl.ship) resumes with fresh Adam moments
             model.policy.optimizer.load_state_dict(checkpoint["optimizer"])
         model.num_timesteps = int(checkpoint["num_timesteps"])
