@@ -90,7 +90,7 @@ train-three-lane train-challenging: train-%:
 
 # the paper's RL baselines (DQN/PPO on meta-actions, highway-env's reference hyper-parameters and
 # reward), one model per protocol, 20,000 steps (the reference scripts' budget; about an hour here)
-BASELINE_ALGOS = dqn-mlp dqn-cnn ppo-mlp
+BASELINE_ALGOS = dqn-mlp dqn-cnn ppo-mlp ppo-attention
 BASELINE_STEPS ?= 20000
 train-baselines:
 	for a in $(BASELINE_ALGOS); do for p in $(PROTOCOLS); do out=runs/$${p}__$${a}__seed$(SEED); \

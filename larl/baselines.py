@@ -21,6 +21,7 @@ import gymnasium as gym
 import numpy as np
 
 from larl.deciders import MAX_EPISODES
+from larl.ego_attention import EgoAttentionExtractor
 from larl.observations import KinematicsConfig, kinematics
 from larl.state import TrafficState, decode
 
@@ -31,6 +32,7 @@ class Baseline:
     observation: str  # "kinematics" or "grayscale"
     policy: str  # the SB3 policy class name
     hyperparameters: dict = field(default_factory=dict)
+    kinematics: KinematicsConfig = KinematicsConfig()  # the Kinematics observation's options
 
 
 _DQN = {"learning_rate": 5e-4, "buffer_size": 15_000, "learning_starts": 200, "batch_size": 32, "gamma": 0.8,
@@ -41,6 +43,12 @@ BASELINES: dict[str, Baseline] = {
     "ppo-mlp": Baseline("ppo", "kinematics", "MlpPolicy", {
         "learning_rate": 5e-4, "n_steps": 128, "batch_size": 64, "n_epochs": 10, "gamma": 0.8,
         "policy_kwargs": {"net_arch": {"pi": [256, 256], "vf": [256, 256]}}}),
+    # sb3_highway_ppo_transformer.py: 10 vehicles with headings, ego attention (64 features, 2 heads)
+    "ppo-attention": Baseline("ppo", "kinematics", "MlpPolicy", {
+        "learning_rate": 2e-3, "n_steps": 128, "batch_size": 64,
+        "policy_kwargs": {"features_extractor_class": EgoAttentionExtractor,
+                          "features_extractor_kwargs": {"embedding": (64, 64), "heads": 2}}},
+        KinematicsConfig(features=("presence", "x", "y", "vx", "vy", "cos_h", "sin_h"), vehicles_count=10)),
 }
 
 
@@ -48,15 +56,16 @@ class ObservationBuilder:
     """One episode's observation from successive TrafficStates (the raster keeps its frame stack;
     it is drawn for the state's lane count)."""
 
-    def __init__(self, kind: str) -> None:
+    def __init__(self, kind: str, kinematics: KinematicsConfig | None = None) -> None:
         if kind not in ("kinematics", "grayscale"):
             raise ValueError(f"unknown observation {kind!r}; known: kinematics, grayscale")
         self.kind = kind
+        self.kinematics = kinematics or KinematicsConfig()
         self.raster = None
 
     def space(self) -> gym.spaces.Box:
         if self.kind == "kinematics":
-            config = KinematicsConfig()
+            config = self.kinematics
             return gym.spaces.Box(-np.inf, np.inf, shape=(config.vehicles_count, len(config.features)),
                                   dtype=np.float32)
         from larl.sims.highway_raster import RasterConfig
@@ -70,7 +79,7 @@ class ObservationBuilder:
 
     def __call__(self, state: TrafficState) -> np.ndarray:
         if self.kind == "kinematics":
-            return kinematics(state)
+            return kinematics(state, self.kinematics)
         if self.raster is None or self.raster.lanes != state.lanes:
             from larl.sims.highway_raster import GrayscaleRaster
 
@@ -81,9 +90,9 @@ class ObservationBuilder:
 class BaselineObservation(gym.ObservationWrapper):
     """A meta-action LARL environment seen through a baseline's observation."""
 
-    def __init__(self, env: gym.Env, kind: str) -> None:
+    def __init__(self, env: gym.Env, spec: Baseline) -> None:
         super().__init__(env)
-        self.builder = ObservationBuilder(kind)
+        self.builder = ObservationBuilder(spec.observation, spec.kinematics)
         self.observation_space = self.builder.space()
 
     def reset(self, **kwargs):
@@ -130,7 +139,7 @@ class BaselineDecider:
             raise ValueError("an RL baseline drives meta-actions: evaluate it with the meta-action layer")
         self.name, self.spec = method, BASELINES[method]
         self.builders: dict[Hashable, ObservationBuilder] = {}
-        self.policy = build_policy(method, ObservationBuilder(self.spec.observation).space())
+        self.policy = build_policy(method, ObservationBuilder(self.spec.observation, self.spec.kinematics).space())
         self.policy.load_state_dict(data["trainable"])
         self.policy.set_training_mode(False)
 
@@ -141,7 +150,7 @@ class BaselineDecider:
             if key not in self.builders:
                 if len(self.builders) >= MAX_EPISODES:
                     self.builders.pop(next(iter(self.builders)))
-                self.builders[key] = ObservationBuilder(self.spec.observation)
+                self.builders[key] = ObservationBuilder(self.spec.observation, self.spec.kinematics)
             batch.append(self.builders[key](decode(row)))
         actions, _ = self.policy.predict(np.stack(batch), deterministic=True)
         return np.asarray(actions)

@@ -159,6 +159,7 @@ REGISTRY: dict[str, DeciderInfo] = {
     "dqn-mlp": DeciderInfo("DQN (MLP)", _baseline, checkpoint=True, actions="meta"),
     "dqn-cnn": DeciderInfo("DQN (CNN)", _baseline, checkpoint=True, actions="meta"),
     "ppo-mlp": DeciderInfo("PPO (MLP)", _baseline, checkpoint=True, actions="meta"),
+    "ppo-attention": DeciderInfo("PPO (Attention)", _baseline, checkpoint=True, actions="meta"),
 }
 DECIDERS = tuple(REGISTRY)
 

@@ -113,7 +113,7 @@ def make_env(args: TrainArgs):
                                        planner=args.planner, **overrides))
         mix = ScenarioMix(parse_scenarios(args.scenario), simulator=args.sim, reward=args.reward,
                           planner=args.planner, actions="meta", **overrides)
-        return Monitor(BaselineObservation(mix, baseline(args.algo).observation))
+        return Monitor(BaselineObservation(mix, baseline(args.algo)))
     return thunk
 
 

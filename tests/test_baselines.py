@@ -17,7 +17,7 @@ from larl.train import main as train
 SMOKE = ["--scenario", "lane-3-density-1.0,lane-4-density-2.0", "--vehicles-count", "5", "--duration", "4"]
 
 
-@pytest.mark.parametrize("algo", ["dqn-mlp", "ppo-mlp"])
+@pytest.mark.parametrize("algo", ["dqn-mlp", "ppo-mlp", "ppo-attention"])
 def test_a_baseline_trains_checkpoints_resumes_and_drives_both_simulators(algo, tmp_path):
     out = tmp_path / algo
     train(["--algo", algo, *SMOKE, "--timesteps", "256", "--out", str(out)])
@@ -59,5 +59,23 @@ def test_the_cnn_baseline_decides_from_stacked_rasters_per_episode(tmp_path):
     with pytest.raises(ValueError, match="meta-action layer"):
         BaselineDecider(path, *spaces())
     env.close()
-    assert set(BASELINES) == {"dqn-mlp", "dqn-cnn", "ppo-mlp"}
+    assert set(BASELINES) == {"dqn-mlp", "dqn-cnn", "ppo-mlp", "ppo-attention"}
     assert torch.is_tensor(policy.state_dict()["q_net.features_extractor.cnn.0.weight"])  # NatureCNN on the raster
+
+
+def test_ego_attention_ignores_absent_vehicles_and_attends_over_present_ones():
+    import gymnasium as gym
+
+    from larl.ego_attention import EgoAttentionExtractor
+
+    torch.manual_seed(0)
+    extractor = EgoAttentionExtractor(gym.spaces.Box(-1, 1, shape=(10, 7)))
+    obs = torch.rand(2, 10, 7)
+    obs[:, :, 0] = 0.0
+    obs[:, :4, 0] = 1.0  # the ego and three vehicles present
+    features, weights = extractor.attention(obs)
+    assert features.shape == (2, 64) and torch.allclose(weights.sum(-1), torch.ones(2, 2))
+    assert torch.all(weights[:, :, 4:] < 1e-6)  # no weight on absent rows
+    changed = obs.clone()
+    changed[:, 5:, 1:] = torch.rand(2, 5, 6)  # what absent rows hold does not matter
+    assert torch.allclose(extractor(changed), features, atol=1e-6)
