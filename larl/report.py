@@ -51,6 +51,7 @@ from larl.deciders import REGISTRY, decider_label  # noqa: E402
 from larl.evaluate import RUNS, read_run  # noqa: E402
 from larl.metrics import METRICS_VERSION, REVERSAL_WINDOW, summarise_tracks  # noqa: E402
 from larl.protocols import get_protocol  # noqa: E402
+from larl.readme import splice  # noqa: E402
 from larl.safety_suite import SAFETY_DIR  # noqa: E402
 from larl.stats import mcnemar_exact, paired_difference  # noqa: E402
 from larl.tables import markdown_table  # noqa: E402
@@ -267,6 +268,15 @@ def before_after_table(tracks: pd.DataFrame, before_file: Path = BEFORE_FILE) ->
     return pd.DataFrame(rows)
 
 
+def methods_table() -> pd.DataFrame:
+    """The registered deciders (``larl.deciders.REGISTRY``): what each needs and drives with."""
+    return pd.DataFrame([{"`--decider`": f"`{name}`", "Method": info.label,
+                          "Checkpoint": "yes" if info.checkpoint else "no",
+                          "Language model": "yes" if info.llm else "no", "Planner": info.planner
+                          if info.actions == "lateral" else "none (meta-actions)", "Actions": info.actions}
+                         for name, info in REGISTRY.items()])
+
+
 def paired_table(tracks: pd.DataFrame, sim: str, scenarios: list[str]) -> pd.DataFrame:
     """Every pair of methods on every scenario of ``sim``, over the tracks (seeds) both ran: success
     rates, the exact McNemar test on success, and the mean progress difference with its 95 % paired
@@ -406,12 +416,8 @@ def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, s
         for path in figures(a, t, sim, out):
             lines += [f"![{path.stem}](eval/results/report/{path.name})", ""]
     (out / "report.md").write_text("\n".join(lines) + "\n")
-    if readme is not None and readme.is_file():
-        text = readme.read_text()
-        start, end = "<!-- report:start -->", "<!-- report:end -->"
-        if start in text and end in text:
-            head, rest = text.split(start, 1)
-            readme.write_text(f"{head}{start}\n" + "\n".join(lines).strip() + f"\n{end}{rest.split(end, 1)[1]}")
+    splice(readme, "report", "\n".join(lines))
+    splice(readme, "methods", "\n".join(markdown_table(methods_table())))
     print("\n".join(lines))
     return lines
 

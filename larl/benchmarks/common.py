@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from larl.readme import splice
+
 ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "eval" / "results"
 README = ROOT / "README.md"
@@ -61,13 +63,6 @@ def write_report(name: str, lines: list[str], data: dict, results: Path = RESULT
     print(text)
     (results / f"{name}.md").write_text(text)
     (results / f"{name}.json").write_text(json.dumps(data, indent=2) + "\n")
-    start, end = f"<!-- {name}:start -->", f"<!-- {name}:end -->"
-    if readme_file is not None and readme_file.is_file():
-        readme = readme_file.read_text()
-        if start in readme and end in readme:
-            head, rest = readme.split(start, 1)
-            tail = rest.split(end, 1)[1]
-            # the report without its title, its headings nested under the README's section
-            body = "\n".join(f"##{line}" if line.startswith("## ") else line for line in lines[1:]).strip()
-            readme_file.write_text(f"{head}{start}\n{body}\n{end}{tail}")
+    # the report without its title, its headings nested under the README's section
+    splice(readme_file, name, "\n".join(f"##{line}" if line.startswith("## ") else line for line in lines[1:]))
     return results / f"{name}.md"
