@@ -58,6 +58,10 @@ def test_the_cnn_baseline_decides_from_stacked_rasters_per_episode(tmp_path):
     assert frames.shape == (4, 128, 64) and frames[-3:].any() and not frames[0].any()  # three frames so far
     with pytest.raises(ValueError, match="meta-action layer"):
         BaselineDecider(path, *spaces())
+    other = save_checkpoint(tmp_path / "other.pt", trainable=policy.state_dict(), optimizer=None, num_timesteps=0,
+                            config={"args": {}, "method": "dqn-cnn"}, observation_dim=25)
+    with pytest.raises(ValueError, match="observations of size 25"):
+        BaselineDecider(other, env.observation_space, env.action_space)
     env.close()
     assert set(BASELINES) == {"dqn-mlp", "dqn-cnn", "ppo-mlp", "ppo-attention"}
     assert torch.is_tensor(policy.state_dict()["q_net.features_extractor.cnn.0.weight"])  # NatureCNN on the raster
