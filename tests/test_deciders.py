@@ -16,7 +16,8 @@ from larl.so_dm import SODMDecider
 from larl.state import encode
 from tests.conftest import scene, vehicle
 
-CHEAP = [name for name in DECIDERS if not decider_info(name).llm]
+# the language-model and trained deciders have their own tests (test_policy, test_baselines, below)
+CHEAP = [name for name in DECIDERS if not (decider_info(name).llm or decider_info(name).checkpoint)]
 
 
 @pytest.mark.parametrize("sim", ["highway", "sumo"])
