@@ -35,6 +35,7 @@ from larl.baselines import BASELINES, BaselineObservation, baseline, sb3_class
 from larl.checkpoint import load_checkpoint, save_checkpoint
 from larl.config import PLANNER_VARIANTS, REWARDS, SIMULATORS, PPOConfig
 from larl.policy.actor_critic import LLMActorCriticPolicy
+from larl.prompt import PROMPT_VARIANTS
 from larl.scenario_mix import ScenarioMix, parse_scenarios
 from larl.tables import markdown_table
 
@@ -67,6 +68,7 @@ class TrainArgs:
     n_steps: int = field(default=PPOConfig.n_steps, metadata={"help": "rollout length per environment"})
     n_epochs: int = field(default=PPOConfig.n_epochs, metadata={"help": "PPO epochs per update"})
     ent_coef: float = field(default=PPOConfig.ent_coef, metadata={"help": "entropy coefficient c2 (paper: 0)"})
+    prompt: str = field(default="paper", metadata={"help": f"prompt variant: {', '.join(PROMPT_VARIANTS)}"})
     resume: bool = field(default=False, metadata={"help": "continue the run in --out from its last checkpoint"})
     compile: bool = field(default=False, metadata={"help": "compile the frozen layers (TorchInductor: minutes of "
                                                            "compilation, then faster decisions)"})
@@ -93,7 +95,8 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
     if args.algo != "ppo-llm" and args.compile:
         parser.error("--compile applies to ppo-llm (the language model) only")
     args.reward = args.reward or ("larl" if args.algo == "ppo-llm" else "simple")
-    for name, known in (("sim", SIMULATORS), ("reward", REWARDS), ("planner", PLANNER_VARIANTS)):
+    for name, known in (("sim", SIMULATORS), ("reward", REWARDS), ("planner", PLANNER_VARIANTS),
+                        ("prompt", PROMPT_VARIANTS)):
         if getattr(args, name) not in known:
             parser.error(f"unknown --{name} {getattr(args, name)!r}; known: {', '.join(known)}")
     if not args.resume:
@@ -118,7 +121,8 @@ def make_env(args: TrainArgs):
 
 
 def policy_kwargs(args: TrainArgs) -> dict:
-    return {"model": args.model or None, "trainable_layers": args.trainable_layers, "dtype": args.dtype}
+    return {"model": args.model or None, "trainable_layers": args.trainable_layers, "dtype": args.dtype,
+            "prompt": args.prompt}
 
 
 def build_model(args: TrainArgs, env, out: Path):

@@ -30,6 +30,26 @@ def test_scenario_text_lists_neighbours_and_missing_lanes():
     assert "changing to lane 1" in edge and "left lane: does not exist" in edge
 
 
+def test_informed_prompt_adds_front_ttcs_and_the_legal_actions(tokenizer):
+    text = scenario_text(_busy_scene(), variant="informed")
+    assert text.splitlines() == [
+        "ego: lane 1 of 3, 25 m/s",
+        "same lane: front 32/22, rear 15/26",
+        "left lane: front none, rear 5/27",
+        "right lane: front none, rear none",
+        "legal now: 0, 1, 2",
+    ]  # closing at 2.4 m/s on 32 m: TTC 13 s, above the 10-s limit
+    close = scene(vehicle(0.0, 0, vx=25.0, vid=0), vehicle(25.0, 0, vx=20.0, vid=1))
+    assert scenario_text(close, variant="informed").splitlines()[1:] == [
+        "same lane: front 20/20 ttc 4, rear none", "left lane: does not exist", "right lane: front none, rear none",
+        "legal now: 1, 2"]
+    changing = scenario_text(scene(vehicle(0.0, 0, dy=1.5, vid=0), target_lane=1), variant="informed")
+    assert changing.endswith("legal now: 1 continues the change; the opposite change aborts it")
+    assert PromptTemplate.from_tokenizer(tokenizer, "informed").suffix(close).startswith("ego: lane 0 of 3")
+    with pytest.raises(ValueError, match="unknown prompt variant 'long'"):
+        scenario_text(close, variant="long")
+
+
 def test_prompt_has_the_five_parts_and_a_constant_prefix(tokenizer):
     template = PromptTemplate.from_tokenizer(tokenizer)
     for part in ("Task Definition", "Traffic Preference", "Decision Cautions", "Available Actions",

@@ -38,13 +38,13 @@ class LLMFeaturesExtractor(BaseFeaturesExtractor):
     """Observation batch → (B, hidden) features from the SmolLM2 backbone."""
 
     def __init__(self, observation_space: spaces.Box, model: str | None = None, trainable_layers: int = 1,
-                 dtype: str = "bfloat16", max_cached: int = 8192) -> None:
+                 dtype: str = "bfloat16", max_cached: int = 8192, prompt: str = "paper") -> None:
         backbone = Backbone.from_pretrained(model, trainable_layers=trainable_layers, frozen_dtype=dtype)
         super().__init__(observation_space, features_dim=backbone.hidden_size)
         self.backbone = backbone
         self.model = model
         self.tokenizer = load_tokenizer(model)
-        self.template = PromptTemplate.from_tokenizer(self.tokenizer)
+        self.template = PromptTemplate.from_tokenizer(self.tokenizer, prompt)
         self.backbone.set_prefix(torch.tensor(self.tokenizer.encode(self.template.prefix)))
         self.max_cached = max_cached
         self._cache: dict[bytes, torch.Tensor] = {}
@@ -88,14 +88,15 @@ class LLMActorCriticPolicy(ActorCriticPolicy):
 
     Plain-data kwargs (saved with checkpoints): ``model`` (None = bundled SmolLM2, or a local
     directory), ``trainable_layers`` (top decoder layers that train, default 1 = the paper),
-    ``dtype`` of the frozen layers ("bfloat16" or "float32").
+    ``dtype`` of the frozen layers ("bfloat16" or "float32"), ``prompt`` variant (:mod:`larl.prompt`).
     """
 
     def __init__(self, observation_space, action_space, lr_schedule, model: str | None = None,
-                 trainable_layers: int = 1, dtype: str = "bfloat16", net_arch=None, **kwargs) -> None:
+                 trainable_layers: int = 1, dtype: str = "bfloat16", prompt: str = "paper", net_arch=None,
+                 **kwargs) -> None:
         kwargs.update(features_extractor_class=LLMFeaturesExtractor, share_features_extractor=True,
                       features_extractor_kwargs={"model": model, "trainable_layers": trainable_layers,
-                                                 "dtype": dtype})
+                                                 "dtype": dtype, "prompt": prompt})
         super().__init__(observation_space, action_space, lr_schedule,
                          net_arch=DEFAULT_NET_ARCH if net_arch is None else net_arch, **kwargs)
 
