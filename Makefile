@@ -43,7 +43,7 @@ sumo-networks:  # rebuild sumo_scenarios/*.net.xml (committed; only needed after
 EVAL_TRACKS ?=
 EVAL_WORKERS ?= 2
 EVAL = $(PY) -m larl.evaluate --workers $(EVAL_WORKERS) $(if $(EVAL_TRACKS),--tracks $(EVAL_TRACKS),)
-# LA-RL's protocol runs use the compiled frozen layers (int8 weights: ~2x faster decisions, bench-policy)
+# LA-RL's protocol runs use the compiled frozen layers (int8 weights: 5.1x faster decisions here, bench-policy)
 EVAL_LARL = $(EVAL) --decider larl --compile
 RULE_DECIDERS = keep rule
 
