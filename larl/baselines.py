@@ -20,7 +20,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from larl.deciders import MAX_EPISODES
+from larl.deciders import EpisodeMemory
 from larl.ego_attention import EgoAttentionExtractor
 from larl.observations import KinematicsConfig, kinematics
 from larl.state import TrafficState, decode
@@ -138,7 +138,7 @@ class BaselineDecider:
         if action_space.n != 5:
             raise ValueError("an RL baseline drives meta-actions: evaluate it with the meta-action layer")
         self.name, self.spec = method, BASELINES[method]
-        self.builders: dict[Hashable, ObservationBuilder] = {}
+        self.builders = EpisodeMemory(lambda: ObservationBuilder(self.spec.observation, self.spec.kinematics))
         space = ObservationBuilder(self.spec.observation, self.spec.kinematics).space()
         if data["observation_dim"] != int(np.prod(space.shape)):
             raise ValueError(f"{checkpoint} was trained on observations of size {data['observation_dim']}, "
@@ -149,12 +149,6 @@ class BaselineDecider:
 
     def decide(self, observations: np.ndarray, keys: Sequence[Hashable] | None = None) -> np.ndarray:
         keys = keys if keys is not None else [None] * len(observations)
-        batch = []
-        for row, key in zip(observations, keys, strict=True):
-            if key not in self.builders:
-                if len(self.builders) >= MAX_EPISODES:
-                    self.builders.pop(next(iter(self.builders)))
-                self.builders[key] = ObservationBuilder(self.spec.observation, self.spec.kinematics)
-            batch.append(self.builders[key](decode(row)))
+        batch = [self.builders[key](decode(row)) for row, key in zip(observations, keys, strict=True)]
         actions, _ = self.policy.predict(np.stack(batch), deterministic=True)
         return np.asarray(actions)

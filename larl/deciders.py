@@ -45,6 +45,21 @@ class Decider(Protocol):
         """Actions (B,) for observations (B, obs_dim); ``keys`` (B,) name each row's episode."""
 
 
+class EpisodeMemory(dict):
+    """Per-episode state of a decider with memory, by episode key; at most MAX_EPISODES are kept
+    (the oldest forgotten first)."""
+
+    def __init__(self, make: Callable[[], object]) -> None:
+        super().__init__()
+        self.make = make
+
+    def __missing__(self, key: Hashable):
+        if len(self) >= MAX_EPISODES:
+            self.pop(next(iter(self)))
+        self[key] = value = self.make()
+        return value
+
+
 class KeepDecider:
     name = "keep"
 

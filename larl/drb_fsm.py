@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT, CONTROL_STEP, DRBFSMConfig
-from larl.deciders import MAX_EPISODES
+from larl.deciders import EpisodeMemory
 from larl.lane_gaps import lane_gaps
 from larl.state import TrafficState, decode
 
@@ -94,14 +94,12 @@ class DRBFSMDecider:
 
     def __init__(self, config: DRBFSMConfig | None = None) -> None:
         self.config = config or DRBFSMConfig()
-        self.machines: dict[Hashable, Machine] = {}
+        self.machines = EpisodeMemory(Machine)
 
     def decide(self, observations: np.ndarray, keys: Sequence[Hashable] | None = None) -> np.ndarray:
         if keys is None:
             raise ValueError("drb-fsm keeps a state machine per episode: decide() needs the episodes' keys")
         actions = []
         for row, key in zip(observations, keys, strict=True):
-            if key not in self.machines and len(self.machines) >= MAX_EPISODES:
-                self.machines.pop(next(iter(self.machines)))
-            actions.append(step(self.machines.setdefault(key, Machine()), decode(row), self.config))
+            actions.append(step(self.machines[key], decode(row), self.config))
         return np.array(actions)

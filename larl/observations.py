@@ -53,16 +53,16 @@ class KinematicsConfig:
                 "vx": (-2 * MAX_SPEED, 2 * MAX_SPEED), "vy": (-2 * MAX_SPEED, 2 * MAX_SPEED)}
 
 
-def _row(v: VehicleState, origin: VehicleState | None) -> dict[str, float]:
-    """highway-env's ``Vehicle.to_dict``: its velocity is the speed along the heading (the state's
-    vx, vy are along the direction of motion, which the slip angle turns from the heading)."""
+def _row(v: VehicleState, origin: dict[str, float] | None = None) -> dict[str, float]:
+    """highway-env's ``Vehicle.to_dict`` (relative to ``origin``, another vehicle's row): its velocity
+    is the speed along the heading (the state's vx, vy are along the direction of motion, which the
+    slip angle turns from the heading)."""
     cos_h, sin_h = math.cos(v.heading), math.sin(v.heading)
     row = {"presence": 1.0, "x": v.x, "y": v.y, "vx": v.speed * cos_h, "vy": v.speed * sin_h, "heading": v.heading,
            "cos_h": cos_h, "sin_h": sin_h}
     if origin is not None:
-        reference = _row(origin, None)
         for key in ("x", "y", "vx", "vy"):
-            row[key] -= reference[key]
+            row[key] -= origin[key]
     return row
 
 
@@ -74,7 +74,8 @@ def kinematics(state: TrafficState, config: KinematicsConfig | None = None) -> n
              if math.hypot(v.x - ego.x, v.y - ego.y) < PERCEPTION_DISTANCE
              and (config.see_behind or -2 * OBSERVER_LENGTH < v.x - ego.x)]
     close = sorted(close, key=lambda v: abs(v.x - ego.x))[:config.vehicles_count - 1]  # stable: ties keep order
-    rows = [_row(ego, None)] + [_row(v, None if config.absolute else ego) for v in close]
+    ego_row = _row(ego)
+    rows = [ego_row] + [_row(v, None if config.absolute else ego_row) for v in close]
     obs = np.array([[row[f] for f in config.features] for row in rows], dtype=np.float64)
     if config.normalize:
         for feature, (low, high) in config.ranges(state.lanes).items():

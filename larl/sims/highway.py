@@ -66,6 +66,14 @@ def _normalise(value: float, low: float, high: float) -> float:
     return 2.0 * (value - low) / (high - low) - 1.0
 
 
+def highway_env_config(scenario: ScenarioConfig, action: dict) -> dict:
+    """highway-env's ``HighwayEnv`` configuration for ``scenario``, its ego driven by ``action``."""
+    return {"lanes_count": scenario.lanes, "vehicles_count": scenario.vehicles_count,
+            "vehicles_density": scenario.vehicles_density, "duration": scenario.duration,
+            "simulation_frequency": scenario.simulation_frequency, "policy_frequency": scenario.policy_frequency,
+            "action": action, "observation": {"type": "Kinematics", "vehicles_count": 1}, "offroad_terminal": False}
+
+
 class HighwaySimulator:
     """One highway-env episode at a time; see the module docstring for conventions."""
 
@@ -81,19 +89,10 @@ class HighwaySimulator:
         self.vectorised_road = vectorised_road
         self.stock_reversing = stock_reversing
         self.limits = ControlLimits.from_limits(control_limits)
-        self.env = HighwayEnv(config={
-            "lanes_count": scenario.lanes,
-            "vehicles_count": scenario.vehicles_count,
-            "vehicles_density": scenario.vehicles_density,
-            "duration": scenario.duration,
-            "simulation_frequency": scenario.simulation_frequency,
-            "policy_frequency": scenario.policy_frequency,
-            "action": {"type": "ContinuousAction", "acceleration_range": self.limits.accel_range,
-                       "steering_range": self.limits.steer_range, "longitudinal": True, "lateral": True,
-                       "dynamical": False, "clip": True},
-            "observation": {"type": "Kinematics", "vehicles_count": 1},
-            "offroad_terminal": False,
-        })
+        self.env = HighwayEnv(config=highway_env_config(scenario, {
+            "type": "ContinuousAction", "acceleration_range": self.limits.accel_range,
+            "steering_range": self.limits.steer_range, "longitudinal": True, "lateral": True, "dynamical": False,
+            "clip": True}))
         self._ids: dict[int, int] = {}
 
     # ------------------------------------------------------------------ protocol

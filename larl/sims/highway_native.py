@@ -4,6 +4,7 @@ simulation frame): the reference that :mod:`larl.meta_actions` is measured again
 from __future__ import annotations
 
 from larl.config import ScenarioConfig
+from larl.sims.highway import highway_env_config
 
 
 def native_meta_action_track(scenario: ScenarioConfig, seed: int, actions: list[int]) -> list[tuple[float, ...]]:
@@ -12,12 +13,7 @@ def native_meta_action_track(scenario: ScenarioConfig, seed: int, actions: list[
     ``seed``; the episode stops early at a crash."""
     from highway_env.envs.highway_env import HighwayEnv
 
-    env = HighwayEnv(config={
-        "lanes_count": scenario.lanes, "vehicles_count": scenario.vehicles_count,
-        "vehicles_density": scenario.vehicles_density, "duration": scenario.duration,
-        "simulation_frequency": scenario.simulation_frequency, "policy_frequency": scenario.policy_frequency,
-        "action": {"type": "DiscreteMetaAction"}, "observation": {"type": "Kinematics", "vehicles_count": 1},
-    })
+    env = HighwayEnv(config=highway_env_config(scenario, {"type": "DiscreteMetaAction"}))
     env.reset(seed=seed)
     track = []
     for action in actions:
