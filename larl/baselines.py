@@ -139,11 +139,10 @@ class BaselineDecider:
             raise ValueError("an RL baseline drives meta-actions: evaluate it with the meta-action layer")
         self.name, self.spec = method, BASELINES[method]
         self.builders = EpisodeMemory(lambda: ObservationBuilder(self.spec.observation, self.spec.kinematics))
-        space = ObservationBuilder(self.spec.observation, self.spec.kinematics).space()
-        if data["observation_dim"] != int(np.prod(space.shape)):
-            raise ValueError(f"{checkpoint} was trained on observations of size {data['observation_dim']}, "
-                             f"{method} builds {int(np.prod(space.shape))} ({self.spec.observation} {space.shape})")
-        self.policy = build_policy(method, space)
+        from larl.trainers import BaselineTrainer
+
+        BaselineTrainer(method).check_observation(data, checkpoint)
+        self.policy = build_policy(method, ObservationBuilder(self.spec.observation, self.spec.kinematics).space())
         self.policy.load_state_dict(data["trainable"])
         self.policy.set_training_mode(False)
 

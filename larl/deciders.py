@@ -1,7 +1,9 @@
 """Deciders: batched maps from observations to the lateral action {0 left, 1 keep, 2 right}.
 
 Registered by name in :data:`REGISTRY` (:func:`make_decider` builds one; evaluation, the safety
-suite and the report take names, labels, defaults and needs from it):
+suite, the report and training take names, labels, defaults and needs from it; a trained method's
+entry names its training algorithm and :class:`larl.trainers.Trainer`, which ``larl.train --algo``
+and the checkpoint checks use):
 
 - ``larl``: the LLM actor-critic from a checkpoint (greedy action, one batched model call);
 - ``keep``: always lane keep (the planner alone, car-following);
@@ -32,6 +34,7 @@ from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT
 from larl.reward import longitudinal_gap_ttc
 from larl.state import TrafficState, decode
 
+LEGACY_METHOD = "ppo-llm"  # the method of checkpoints that predate recording it (LA-RL's)
 MAX_EPISODES = 4096  # episodes a decider with memory remembers at once (the oldest are forgotten first)
 RULE_LOOKAHEAD = 40.0  # [m] bumper gap to the ego-lane leader that triggers an overtaking check
 RULE_FRONT_GAP = 30.0  # [m] free space needed ahead in the target lane (centre to centre)
@@ -130,6 +133,8 @@ class DeciderInfo:
     llm: bool = False  # runs the language model (--compile applies)
     planner: str = "slack"  # the planner variant it is defined with (evaluation's default)
     actions: str = "lateral"  # its action layer (larl.action_layers): lateral decisions, or meta-actions
+    algo: str | None = None  # its training algorithm (larl.train --algo, the checkpoint's method); None: not trained
+    trainer: Callable[[str], object] | None = None  # algo -> its larl.trainers.Trainer
 
 
 def _policy(observation_space, action_space, checkpoint: Path | None, compile: bool) -> Decider:
@@ -164,17 +169,33 @@ def _baseline(observation_space, action_space, checkpoint: Path | None, compile:
     return BaselineDecider(Path(checkpoint), observation_space, action_space)
 
 
+def _llm_trainer(algo: str):
+    from larl.trainers import LLMTrainer
+
+    return LLMTrainer()
+
+
+def _baseline_trainer(algo: str):
+    from larl.trainers import BaselineTrainer
+
+    return BaselineTrainer(algo)
+
+
+def _baseline_info(label: str, algo: str) -> DeciderInfo:
+    return DeciderInfo(label, _baseline, checkpoint=True, actions="meta", algo=algo, trainer=_baseline_trainer)
+
+
 REGISTRY: dict[str, DeciderInfo] = {
-    "larl": DeciderInfo("LA-RL", _policy, checkpoint=True, llm=True),
+    "larl": DeciderInfo("LA-RL", _policy, checkpoint=True, llm=True, algo="ppo-llm", trainer=_llm_trainer),
     "keep": DeciderInfo("Lane keep + MPC", lambda *_: KeepDecider()),
     "rule": DeciderInfo("Rule (gap acceptance) + MPC", lambda *_: RuleDecider()),
     "so-dm": DeciderInfo("SO-DM System", _so_dm, planner="hard"),
     "drb-fsm": DeciderInfo("DRB-FSM System", _drb_fsm, planner="hard"),
     "llm-zero-shot": DeciderInfo("LLM zero-shot + MPC", _zero_shot, llm=True),
-    "dqn-mlp": DeciderInfo("DQN (MLP)", _baseline, checkpoint=True, actions="meta"),
-    "dqn-cnn": DeciderInfo("DQN (CNN)", _baseline, checkpoint=True, actions="meta"),
-    "ppo-mlp": DeciderInfo("PPO (MLP)", _baseline, checkpoint=True, actions="meta"),
-    "ppo-attention": DeciderInfo("PPO (Attention)", _baseline, checkpoint=True, actions="meta"),
+    "dqn-mlp": _baseline_info("DQN (MLP)", "dqn-mlp"),
+    "dqn-cnn": _baseline_info("DQN (CNN)", "dqn-cnn"),
+    "ppo-mlp": _baseline_info("PPO (MLP)", "ppo-mlp"),
+    "ppo-attention": _baseline_info("PPO (Attention)", "ppo-attention"),
 }
 DECIDERS = tuple(REGISTRY)
 
@@ -191,16 +212,14 @@ def check_decider_checkpoint(name: str, path: Path) -> dict:
     file, another method's checkpoint or another observation layout: a clear error)."""
     from larl.checkpoint import load_checkpoint
 
-    if name == "larl":
-        from larl.env import spaces
-        from larl.policy.actor_critic import check_checkpoint
-
-        checkpoint = check_checkpoint(path, spaces()[0])
-    else:
-        checkpoint = load_checkpoint(path)
-    method = checkpoint["config"].get("method", "ppo-llm")
-    if method != ("ppo-llm" if name == "larl" else name):
+    info = decider_info(name)
+    if info.algo is None:
+        raise ValueError(f"the {name} decider is not trained: it takes no checkpoint")
+    checkpoint = load_checkpoint(path)
+    method = checkpoint["config"].get("method", LEGACY_METHOD)
+    if method != info.algo:
         raise ValueError(f"{path} is a checkpoint of {method}, not of the {name} decider")
+    info.trainer(info.algo).check_observation(checkpoint, path)
     return checkpoint
 
 

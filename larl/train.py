@@ -24,30 +24,26 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import configure
-from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 from tqdm import tqdm
 
-from larl.baselines import BASELINES, BaselineObservation, baseline, sb3_class
 from larl.checkpoint import load_checkpoint, save_checkpoint
 from larl.config import PLANNER_VARIANTS, REWARDS, SIMULATORS, PPOConfig
-from larl.policy.actor_critic import LLMActorCriticPolicy
 from larl.prompt import PROMPT_VARIANTS
-from larl.scenario_mix import ScenarioMix, parse_scenarios
+from larl.scenario_mix import parse_scenarios
 from larl.tables import markdown_table
+from larl.trainers import Trainer, trainer, training_algorithms
 
 CHECKPOINT = Path("checkpoints") / "last.pt"
-ALGOS = ("ppo-llm", *BASELINES)
 SAVE_EVERY = 1000  # [steps] at most this far apart between checkpoints (PPO: after every update)
 
 
 @dataclass
 class TrainArgs:
     algo: str = field(default="ppo-llm", metadata={
-        "help": "ppo-llm (LA-RL) or an RL baseline on meta-actions: " + ", ".join(BASELINES)})
+        "help": "training algorithm: ppo-llm (LA-RL) or an RL baseline on meta-actions (larl.trainers)"})
     sim: str = field(default="highway", metadata={"help": f"simulator: {', '.join(SIMULATORS)}"})
     scenario: str = field(default="lane-4-density-2.0", metadata={
         "help": "scenario, comma-separated scenarios or a protocol (three-lane, challenging); one is drawn per "
@@ -56,8 +52,8 @@ class TrainArgs:
     out: str = field(default="", metadata={"help": "run directory (default runs/<scenario>__larl__<seed>__<time>)"})
     seed: int = field(default=0, metadata={"help": "seed of torch, numpy and the environments"})
     reward: str = field(default="", metadata={
-        "help": f"reward: {', '.join(REWARDS)} (default: larl for ppo-llm, where simple is the ablation; simple, "
-                "highway-env's, for the baselines as in highway-env's scripts)"})
+        "help": f"reward: {', '.join(REWARDS)} (default: the algorithm's: larl for ppo-llm, where simple is the "
+                "ablation; simple, highway-env's, for the baselines as in highway-env's scripts)"})
     planner: str = field(default="slack", metadata={"help": f"planner variant: {', '.join(PLANNER_VARIANTS)}"})
     n_envs: int = field(default=1, metadata={"help": "parallel environment processes"})
     vehicles_count: int = field(default=0, metadata={"help": "background vehicles (0 = the scenario's)"})
@@ -90,11 +86,13 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
     for name in ("vehicles_count", "duration", "ent_coef"):
         if getattr(args, name) < 0:
             parser.error(f"--{name.replace('_', '-')} must be >= 0, got {getattr(args, name)}")
-    if args.algo not in ALGOS:
-        parser.error(f"unknown --algo {args.algo!r}; known: {', '.join(ALGOS)}")
-    if args.algo != "ppo-llm" and args.compile:
-        parser.error("--compile applies to ppo-llm (the language model) only")
-    args.reward = args.reward or ("larl" if args.algo == "ppo-llm" else "simple")
+    try:
+        method = trainer(args.algo)
+    except ValueError as error:
+        parser.error(str(error))
+    if args.compile and not method.compiles:
+        parser.error(f"--compile applies to a language model's frozen layers; {args.algo} has none")
+    args.reward = args.reward or method.reward
     for name, known in (("sim", SIMULATORS), ("reward", REWARDS), ("planner", PLANNER_VARIANTS),
                         ("prompt", PROMPT_VARIANTS)):
         if getattr(args, name) not in known:
@@ -108,39 +106,13 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
 
 
 def make_env(args: TrainArgs):
-    def thunk():
-        overrides = {key: value for key, value in (("vehicles_count", args.vehicles_count),
-                                                   ("duration", float(args.duration))) if value}
-        if args.algo == "ppo-llm":
-            return Monitor(ScenarioMix(parse_scenarios(args.scenario), simulator=args.sim, reward=args.reward,
-                                       planner=args.planner, **overrides))
-        mix = ScenarioMix(parse_scenarios(args.scenario), simulator=args.sim, reward=args.reward,
-                          planner=args.planner, actions="meta", **overrides)
-        return Monitor(BaselineObservation(mix, baseline(args.algo)))
-    return thunk
-
-
-def policy_kwargs(args: TrainArgs) -> dict:
-    return {"model": args.model or None, "trainable_layers": args.trainable_layers, "dtype": args.dtype,
-            "prompt": args.prompt}
+    return lambda: trainer(args.algo).env(args)
 
 
 def build_model(args: TrainArgs, env, out: Path):
-    if args.algo != "ppo-llm":  # a baseline: highway-env's reference hyper-parameters
-        spec = baseline(args.algo)
-        model = sb3_class(spec.algo)(spec.policy, env, seed=args.seed, device="cpu", verbose=0,
-                                     **spec.hyperparameters)
-        model.set_logger(configure(str(out), ["csv", "tensorboard"]))
-        return model
-    ppo = PPOConfig()
-    model = PPO(LLMActorCriticPolicy, env, learning_rate=ppo.learning_rate, n_steps=args.n_steps,
-                batch_size=ppo.batch_size, n_epochs=args.n_epochs, gamma=ppo.gamma, gae_lambda=ppo.gae_lambda,
-                clip_range=ppo.clip_range, vf_coef=ppo.vf_coef, ent_coef=args.ent_coef,
-                max_grad_norm=ppo.max_grad_norm, policy_kwargs=policy_kwargs(args), seed=args.seed, device="cpu",
-                verbose=0)
+    """The algorithm's SB3 model on ``env``, logging CSV and TensorBoard to ``out``."""
+    model = trainer(args.algo).model(args, env)
     model.set_logger(configure(str(out), ["csv", "tensorboard"]))
-    if args.compile:
-        print(model.policy.compile_backbone())
     return model
 
 
@@ -151,6 +123,7 @@ class TrainCallback(BaseCallback):
     def __init__(self, args: TrainArgs, out: Path, total: int) -> None:
         super().__init__()
         self.args, self.out, self.total = args, out, total
+        self.trainer: Trainer = trainer(args.algo)
         self.outcomes: deque[bool] = deque(maxlen=20)
         self.returns: deque[float] = deque(maxlen=20)
         self.component_sums: deque[dict[str, float]] = deque(maxlen=20)  # per finished episode
@@ -169,12 +142,11 @@ class TrainCallback(BaseCallback):
     def _on_rollout_start(self) -> None:
         # runs after the previous update: the weights on disk match num_timesteps (DQN updates every
         # step: it saves every SAVE_EVERY steps)
-        due = self.args.algo == "ppo-llm" or self.model.num_timesteps - self._saved_at >= SAVE_EVERY
+        due = self.trainer.save_every_update or self.model.num_timesteps - self._saved_at >= SAVE_EVERY
         if self._started and due:
             self.save()
         self._started = True
-        if isinstance(self.model.policy, LLMActorCriticPolicy):
-            self.model.policy.clear_cache()
+        self.trainer.on_rollout_start(self.model.policy)
 
     def _on_step(self) -> bool:
         for i, (info, done) in enumerate(zip(self.locals["infos"], self.locals["dones"], strict=True)):
@@ -208,11 +180,10 @@ class TrainCallback(BaseCallback):
 
     def save(self) -> None:
         policy = self.model.policy
-        llm = isinstance(policy, LLMActorCriticPolicy)
-        save_checkpoint(self.out / CHECKPOINT, trainable=policy.trainable_state_dict() if llm else policy.state_dict(),
+        save_checkpoint(self.out / CHECKPOINT, trainable=self.trainer.state_dict(policy),
                         optimizer=policy.optimizer.state_dict(), num_timesteps=self.model.num_timesteps,
                         config={"args": dataclasses.asdict(self.args), "method": self.args.algo,
-                                "policy_kwargs": policy_kwargs(self.args) if llm else {}},
+                                "policy_kwargs": self.trainer.policy_kwargs(self.args)},
                         observation_dim=int(np.prod(policy.observation_space.shape)))
         self._saved_at = self.model.num_timesteps
         plot_training_curve(self.out)
@@ -306,7 +277,7 @@ def resolve_run(args: TrainArgs) -> tuple[TrainArgs, Path, dict | None]:
         return (dataclasses.replace(saved, timesteps=args.timesteps, resume=True, out=str(out), compile=args.compile),
                 out, checkpoint)
     name = args.scenario.replace(",", "+")
-    method = "larl" if args.algo == "ppo-llm" else args.algo
+    method = training_algorithms()[args.algo]
     out = Path(args.out or f"runs/{name}__{method}__{args.seed}__{time.strftime('%Y%m%d-%H%M%S')}")
     if (out / CHECKPOINT).exists():
         raise SystemExit(f"{out} already holds a run; pass --resume to continue it or choose another --out")
@@ -325,10 +296,7 @@ def train(args: TrainArgs) -> Path:
     env = vec_cls([make_env(args) for _ in range(args.n_envs)])
     model = build_model(args, env, out)
     if checkpoint is not None:  # a baseline's replay buffer is not kept: DQN resumes with an empty one
-        if args.algo == "ppo-llm":
-            model.policy.load_trainable_state_dict(checkpoint["trainable"])
-        else:
-            model.policy.load_state_dict(checkpoint["trainable"])
+        trainer(args.algo).load_state_dict(model.policy, checkpoint["trainable"])
         if checkpoint["optimizer"] is not None:  # a shipped checkpoint (larl.ship) resumes with fresh Adam moments
             model.policy.optimizer.load_state_dict(checkpoint["optimizer"])
         model.num_timesteps = int(checkpoint["num_timesteps"])

@@ -7,13 +7,15 @@ import numpy as np
 import pytest
 import torch
 
+from larl.baselines import BASELINES
 from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT, DRBFSMConfig
-from larl.deciders import DECIDERS, decider_info, make_decider
+from larl.deciders import DECIDERS, check_decider_checkpoint, decider_info, make_decider
 from larl.drb_fsm import DRBFSMDecider
-from larl.env import LARLEnv
+from larl.env import LARLEnv, spaces
 from larl.evaluate import DEFAULT_CHECKPOINT
 from larl.so_dm import SODMDecider
 from larl.state import encode
+from larl.trainers import trainer, training_algorithms
 from tests.conftest import scene, vehicle
 
 # the language-model and trained deciders have their own tests (test_policy, test_baselines, below)
@@ -90,4 +92,10 @@ def test_the_registry_names_what_each_decider_needs():
     assert DEFAULT_CHECKPOINT.is_file()
     with pytest.raises(ValueError, match="unknown decider 'dilu'"):
         decider_info("dilu")
+    # training takes its methods from the same registry: --algo names, the method each trains
+    assert training_algorithms() == {"ppo-llm": "larl", **{name: name for name in BASELINES}}
+    assert trainer("ppo-llm").reward == "larl" and trainer("dqn-cnn").reward == "simple"
+    assert trainer("ppo-llm").observation_dim() == int(np.prod(spaces()[0].shape))
+    with pytest.raises(ValueError, match="the keep decider is not trained"):
+        check_decider_checkpoint("keep", DEFAULT_CHECKPOINT)
     assert np.array_equal(make_decider("keep", None, None).decide(np.zeros((3, 4))), [ACTION_KEEP] * 3)

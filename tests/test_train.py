@@ -67,6 +67,7 @@ def test_training_runs_on_sumo_with_parallel_processes(tmp_path):
     (["--scenario", "three-lane,three-lane"], "unknown scenario 'three-lane'"),
     (["--sim", "carla"], "unknown --sim 'carla'"),
     (["--vehicles-count", "-1"], "--vehicles-count must be >= 0"),
+    (["--algo", "dqn-mlp", "--compile"], "--compile applies to a language model's frozen layers; dqn-mlp has none"),
 ])
 def test_bad_arguments_are_one_error_line(argv, message, capsys):
     with pytest.raises(SystemExit) as exit_info:

@@ -1,0 +1,158 @@
+"""How each trainable method trains: its environment, its SB3 model, and what its checkpoint keeps.
+
+A method is trainable when its :data:`larl.deciders.REGISTRY` entry names a training algorithm
+(``DeciderInfo.algo``, the ``python -m larl.train --algo`` name and the checkpoint's ``method``) and
+its :class:`Trainer` (``DeciderInfo.trainer``); :func:`trainer` returns it. ``larl.train`` itself
+knows no method:
+
+- :class:`LLMTrainer` (``ppo-llm``, LA-RL): PPO on the LLM actor-critic over the lateral actions,
+  the paper's hyper-parameters (:class:`larl.config.PPOConfig`), the LA-RL reward by default;
+  its checkpoint keeps θ_train and the heads (not the frozen layers).
+- :class:`BaselineTrainer` (``dqn-mlp``, ``dqn-cnn``, ``ppo-mlp``, ``ppo-attention``): an SB3 agent
+  on meta-actions with highway-env's reference hyper-parameters and reward (:mod:`larl.baselines`);
+  its checkpoint keeps the whole (small) policy.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.monitor import Monitor
+
+from larl.config import PPOConfig
+from larl.scenario_mix import ScenarioMix, parse_scenarios
+
+if TYPE_CHECKING:
+    from larl.train import TrainArgs
+
+
+def _mix(args: TrainArgs, **kwargs) -> ScenarioMix:
+    overrides = {key: value for key, value in (("vehicles_count", args.vehicles_count),
+                                               ("duration", float(args.duration))) if value}
+    return ScenarioMix(parse_scenarios(args.scenario), simulator=args.sim, reward=args.reward,
+                       planner=args.planner, **overrides, **kwargs)
+
+
+class Trainer:
+    """One training algorithm. ``save_every_update``: checkpoints after every update (PPO) rather
+    than every ``larl.train.SAVE_EVERY`` steps (DQN updates at every step)."""
+
+    algo: str
+    reward: str  # the default reward (config.REWARDS)
+    compiles: bool = False  # --compile applies
+    save_every_update: bool = True
+
+    def env(self, args: TrainArgs) -> gym.Env:
+        raise NotImplementedError
+
+    def model(self, args: TrainArgs, env) -> BaseAlgorithm:
+        raise NotImplementedError
+
+    def policy_kwargs(self, args: TrainArgs) -> dict:
+        """The policy's construction keywords saved with the checkpoint (empty: none needed)."""
+        return {}
+
+    def state_dict(self, policy) -> dict:
+        return policy.state_dict()
+
+    def load_state_dict(self, policy, state: dict) -> None:
+        policy.load_state_dict(state)
+
+    def on_rollout_start(self, policy) -> None:
+        """Called before every rollout, after the previous update."""
+
+    def observation_dim(self) -> int:
+        """The size of the observation the method's network takes."""
+        raise NotImplementedError
+
+    def check_observation(self, checkpoint: dict, path) -> None:
+        """A ``ValueError`` naming the mismatch when ``checkpoint`` was trained on another observation layout."""
+        if checkpoint["observation_dim"] != self.observation_dim():
+            raise ValueError(f"{path} was trained on observations of size {checkpoint['observation_dim']}, "
+                             f"{self.algo} builds {self.observation_dim()}")
+
+
+class LLMTrainer(Trainer):
+    algo, reward, compiles = "ppo-llm", "larl", True
+
+    def env(self, args: TrainArgs) -> gym.Env:
+        return Monitor(_mix(args))
+
+    def policy_kwargs(self, args: TrainArgs) -> dict:
+        return {"model": args.model or None, "trainable_layers": args.trainable_layers, "dtype": args.dtype,
+                "prompt": args.prompt}
+
+    def model(self, args: TrainArgs, env) -> BaseAlgorithm:
+        from stable_baselines3 import PPO
+
+        from larl.policy.actor_critic import LLMActorCriticPolicy
+
+        ppo = PPOConfig()
+        model = PPO(LLMActorCriticPolicy, env, learning_rate=ppo.learning_rate, n_steps=args.n_steps,
+                    batch_size=ppo.batch_size, n_epochs=args.n_epochs, gamma=ppo.gamma, gae_lambda=ppo.gae_lambda,
+                    clip_range=ppo.clip_range, vf_coef=ppo.vf_coef, ent_coef=args.ent_coef,
+                    max_grad_norm=ppo.max_grad_norm, policy_kwargs=self.policy_kwargs(args), seed=args.seed,
+                    device="cpu", verbose=0)
+        if args.compile:
+            print(model.policy.compile_backbone())
+        return model
+
+    def observation_dim(self) -> int:
+        from larl.env import spaces
+
+        return int(np.prod(spaces()[0].shape))  # the TrafficState encoding, read as the prompt
+
+    def state_dict(self, policy) -> dict:
+        return policy.trainable_state_dict()
+
+    def load_state_dict(self, policy, state: dict) -> None:
+        policy.load_trainable_state_dict(state)
+
+    def on_rollout_start(self, policy) -> None:
+        policy.clear_cache()  # the trainable layer changed: cached hidden states are stale
+
+
+class BaselineTrainer(Trainer):
+    reward = "simple"  # highway-env's reward, as its reference scripts train on
+
+    def __init__(self, algo: str) -> None:
+        from larl.baselines import baseline
+
+        self.algo, self.spec = algo, baseline(algo)
+        self.save_every_update = self.spec.algo != "dqn"
+
+    def env(self, args: TrainArgs) -> gym.Env:
+        from larl.baselines import BaselineObservation
+
+        return Monitor(BaselineObservation(_mix(args, actions="meta"), self.spec))
+
+    def observation_dim(self) -> int:
+        from larl.baselines import ObservationBuilder
+
+        return int(np.prod(ObservationBuilder(self.spec.observation, self.spec.kinematics).space().shape))
+
+    def model(self, args: TrainArgs, env) -> BaseAlgorithm:
+        from larl.baselines import sb3_class
+
+        return sb3_class(self.spec.algo)(self.spec.policy, env, seed=args.seed, device="cpu", verbose=0,
+                                         **self.spec.hyperparameters)
+
+
+def training_algorithms() -> dict[str, str]:
+    """Each training algorithm's name (``--algo``) → the registered method (decider) it trains."""
+    from larl.deciders import REGISTRY
+
+    return {info.algo: name for name, info in REGISTRY.items() if info.algo}
+
+
+def trainer(algo: str) -> Trainer:
+    """The :class:`Trainer` of training algorithm ``algo`` (unknown: a ``ValueError`` listing the known)."""
+    from larl.deciders import REGISTRY
+
+    known = training_algorithms()
+    if algo not in known:
+        raise ValueError(f"unknown --algo {algo!r}; known: {', '.join(known)}")
+    return REGISTRY[known[algo]].trainer(algo)
