@@ -18,7 +18,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from larl.evaluate import ROOT, RUNS, read_run
+from larl.evaluate import RUNS, read_run
+from larl.paths import ROOT
 
 BEFORE_FILE = RUNS.parent / "before_safety_layer.csv"
 

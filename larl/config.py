@@ -190,7 +190,7 @@ class SumoConfig:
     lane_change_model: str = "LC2013"  # SUMO's own lane changing (highway-env: MOBIL)
     lane_change_duration: float = 2.0  # [s] [choice] continuous lane changes (highway-env's take ~2 s);
     # 0 = SUMO's instantaneous lane jump
-    sigma: float = 0.0  # [-] driver imperfection (dawdling) off, as highway-env's deterministic IDM
+    sigma: float = 0.0  # [-] driver imperfection: none (IDM has none; a traffic variant can choose Krauss/EIDM)
     step_length: float = 0.05  # [s] [choice] SUMO's step: its clock counts whole milliseconds, so
     # highway-env's 1/15 s would run as 0.067 s; 0.05 s divides Δt = 0.2 s exactly (4 sub-steps)
     extra_args: tuple[str, ...] = ()  # further `sumo` command-line options
@@ -201,8 +201,11 @@ class SumoConfig:
             value = getattr(self, key)
             if not math.isfinite(value) or value <= 0:
                 raise ValueError(f"SumoConfig.{key} must be a positive number, got {value!r}")
-        if self.min_gap < 0 or self.lane_change_duration < 0 or not 0 <= self.sigma <= 1:
-            raise ValueError(f"SumoConfig: min_gap and lane_change_duration must be >= 0 and sigma in [0, 1]: {self}")
+        if self.min_gap < 0 or self.lane_change_duration < 0:
+            raise ValueError(f"SumoConfig: min_gap and lane_change_duration must be >= 0: {self}")
+        if self.sigma != 0:  # the default background is SUMO's IDM, which ignores sigma
+            raise ValueError(f"SumoConfig.sigma = {self.sigma}: SUMO's IDM has no driver imperfection; choose a model "
+                             "that has one (Krauss, EIDM) in a traffic variant's [drivers.sumo] (larl.variants)")
 
 
 # --- reward (Section IV-A, Table I) ----------------------------------------------------------

@@ -1,7 +1,8 @@
 """Gymnasium environment: a lateral action → MPC-DCBF planner → one control step of a simulator.
 
 ``gymnasium.make("larl/LARL-v0", scenario="lane-4-density-2.0", simulator="highway")``.
-Actions (``actions="lateral"``, default): ``Discrete(3)`` = 0 left change, 1 lane keep, 2 right
+``variant``: a traffic variant (:mod:`larl.variants`: a file or an object) for the background
+traffic and the road. Actions (``actions="lateral"``, default): ``Discrete(3)`` = 0 left change, 1 lane keep, 2 right
 change, through the MPC-DCBF planner; ``actions="meta"``: highway-env's five meta-actions through
 its low-level controller (:mod:`larl.action_layers`). Observation: the float64
 array encoding of the ``TrafficState`` (:func:`larl.state.encode`). Each step returns in
@@ -17,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -28,6 +30,7 @@ from larl.scene import Scene
 from larl.sims import make_simulator
 from larl.state import TrafficState, encode, observation_size
 from larl.step_log import collision_geometry, neighbours
+from larl.variants import TrafficVariant, load_variant
 
 
 def spaces(max_vehicles: int = ObservationConfig.max_vehicles,
@@ -44,10 +47,13 @@ class LARLEnv(gym.Env):
     def __init__(self, scenario: str = "lane-3-density-1.0", simulator: str = "highway", reward: str = "larl",
                  planner: str | PlannerConfig = "slack", max_vehicles: int | None = None,
                  reward_config: RewardConfig | None = None, actions: str = "lateral",
-                 **scenario_overrides: object) -> None:
+                 variant: TrafficVariant | str | Path | None = None, **scenario_overrides: object) -> None:
         super().__init__()
         if actions not in ACTION_LAYERS:
             raise ValueError(f"unknown action layer {actions!r}; known: {', '.join(ACTION_LAYERS)}")
+        self.variant = load_variant(variant) if isinstance(variant, (str, Path)) else variant
+        if self.variant is not None:  # the variant's road: its lane width
+            scenario_overrides = {"lane_width": self.variant.road.lane_width, **scenario_overrides}
         planner_config = planner if isinstance(planner, PlannerConfig) else get_planner_config(planner)
         observation = ObservationConfig(**({} if max_vehicles is None else {"max_vehicles": max_vehicles}))
         self.config = EnvConfig(scenario=get_scenario(scenario, **scenario_overrides), simulator=simulator,
@@ -57,7 +63,7 @@ class LARLEnv(gym.Env):
         if not math.isclose(scenario_config.dt, cfg.dt):
             raise ValueError(f"planner Δt {cfg.dt} s differs from the scenario's control step {scenario_config.dt} s")
         self.actions = ACTION_LAYERS[actions](cfg)
-        self.sim = make_simulator(simulator, scenario_config, self.actions.limits)
+        self.sim = make_simulator(simulator, scenario_config, self.actions.limits, self.variant)
         self.reward = REWARD_CLASSES[reward](self.config.reward_config, scenario_config, cfg.r_roi)
         self.observation_space, self.action_space = spaces(observation.max_vehicles, actions)
         self.state: TrafficState | None = None

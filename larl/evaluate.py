@@ -32,16 +32,18 @@ from queue import Empty
 import numpy as np
 from tqdm import tqdm
 
-from larl.config import COMPILED_WEIGHTS, SIMULATORS, SumoConfig, get_planner_config, get_scenario
+from larl.config import COMPILED_WEIGHTS, SIMULATORS, get_planner_config, get_scenario
 from larl.deciders import DECIDERS, check_decider_checkpoint, decider_info, make_decider
 from larl.metrics import METRICS_VERSION, lane_change_behaviour, step_record, summarise_tracks, track_metrics
 from larl.oracle import spawn_survivable
+from larl.paths import EVAL, RESULTS
 from larl.protocols import all_seeds, default_tracks, get_protocol, protocol_names
+from larl.sims import simulator_info
 from larl.taxonomy import classify
+from larl.variants import VariantError, load_variant
 
-ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_CHECKPOINT = ROOT / "eval" / "checkpoints" / "larl-lane-4-density-2.0" / "checkpoints" / "last.pt"
-RUNS = ROOT / "eval" / "results" / "runs"
+DEFAULT_CHECKPOINT = EVAL / "checkpoints" / "larl-lane-4-density-2.0" / "checkpoints" / "last.pt"
+RUNS = RESULTS / "runs"
 
 
 @dataclass(frozen=True)
@@ -62,13 +64,14 @@ class RunSpec:
     duration: float | None  # [s] override of the scenarios' durations (None: the paper's)
     compile: bool = False  # LA-RL: frozen layers compiled by TorchInductor (larl.policy.backbone)
     offroad_fails: bool = True  # the ego's centre leaving the road fails a track
+    variant: str | None = None  # a traffic-variant file (larl.variants); None: the default traffic
 
     def env(self, scenario: str):
         from larl.env import LARLEnv
 
         overrides = {} if self.duration is None else {"duration": self.duration}
         return LARLEnv(scenario, simulator=self.sim, planner=self.planner, actions=decider_info(self.decider).actions,
-                       **overrides)
+                       variant=self.variant, **overrides)
 
 
 def run_config(spec: RunSpec, checkpoint: dict | None = None) -> dict:
@@ -87,7 +90,11 @@ def run_config(spec: RunSpec, checkpoint: dict | None = None) -> dict:
               "planner": dataclasses.asdict(get_planner_config(spec.planner)),
               "duration": spec.duration, "metrics_version": METRICS_VERSION, "offroad_fails": spec.offroad_fails,
               "checkpoint_sha256": digest, "checkpoint_training": training,
-              "sumo": dataclasses.asdict(SumoConfig()) if spec.sim == "sumo" else None}
+              "sumo": simulator_info(spec.sim).settings()}  # the key predates other simulators' settings
+    if spec.variant is not None:  # the complete variant and what it resolves to in this simulator
+        variant = load_variant(spec.variant)
+        config["traffic_variant"] = variant.record()
+        config["traffic_variant_resolved"] = simulator_info(spec.sim).resolved(variant)
     if spec.compile:  # the compiled kernels (and their weights) round differently from eager bf16: never mixed
         config["compiled_backbone"] = f"{COMPILED_WEIGHTS} weights"
     canonical = json.dumps(config, sort_keys=True)
@@ -106,7 +113,8 @@ def prepare_out(out: Path, config: dict) -> None:
     if config_file.is_file():
         saved = json.loads(config_file.read_text())
         if saved.get("hash") != config["hash"]:
-            changed = sorted(k for k in config if k != "hash" and saved.get(k) != config[k])
+            ours = json.loads(json.dumps(config))  # as saved: tuples are lists
+            changed = sorted(k for k in set(ours) | set(saved) if k != "hash" and saved.get(k) != ours.get(k))
             raise SystemExit(f"{out} holds results of another configuration (differs in: {', '.join(changed)}); "
                              "nothing was overwritten — choose another --out")
         return
@@ -158,8 +166,8 @@ class Driver:
 
     def envs_for(self, scenario: str, n: int) -> list:
         """``n`` envs of ``scenario``, kept for later groups (SUMO: other scenarios' are closed)."""
-        if self.spec.sim == "sumo":
-            for other in [s for s in self.envs if s != scenario]:  # libsumo: one simulation per process
+        if simulator_info(self.spec.sim).one_per_process:
+            for other in [s for s in self.envs if s != scenario]:
                 for env in self.envs.pop(other):
                     env.close()
         envs = self.envs.setdefault(scenario, [])
@@ -268,7 +276,7 @@ def run(spec: RunSpec, tracks: list[Track], out: Path, workers: int, batch: int,
     print(f"{len(tracks)} tracks, {len(tracks) - len(todo)} already in {out}, running {len(todo)}")
     if not todo:
         return
-    batch = 1 if spec.sim == "sumo" else batch
+    batch = 1 if simulator_info(spec.sim).one_per_process else batch
     jobs = jobs_for(todo, batch)
     outcomes: list[bool] = []
     bar = tqdm(total=len(todo), desc=f"{spec.decider} on {spec.sim}", unit="track")
@@ -373,6 +381,8 @@ def parse_args(argv: list[str] | None):
     parser.add_argument("--batch", type=int, default=4, help="tracks a worker drives together (highway-env)")
     parser.add_argument("--backend", default="local", choices=("local", "ray"))
     parser.add_argument("--ray-address", default=None, help="an existing Ray cluster (default: start a local one)")
+    parser.add_argument("--variant", type=Path, default=None,
+                        help="a traffic-variant file (TOML, larl.variants; eval/variants/ holds the committed set)")
     parser.add_argument("--out", type=Path, default=None, help="run directory (default eval/results/runs/<...>)")
     parser.add_argument("--compile", action="store_true",
                         help="LA-RL: compile the frozen layers (TorchInductor; minutes of compilation per worker, "
@@ -404,6 +414,11 @@ def parse_args(argv: list[str] | None):
             get_scenario(name)
         except ValueError as error:
             parser.error(str(error))
+    if args.variant is not None:
+        try:
+            load_variant(args.variant).check_simulator(args.sim)
+        except VariantError as error:
+            parser.error(str(error))
     args.loaded_checkpoint = None
     if info.checkpoint:  # a missing, corrupt or mismatched checkpoint fails here, before any writing
         try:
@@ -418,6 +433,8 @@ def default_out(spec: RunSpec, protocol: str | None, scenarios: list[str] | None
     own_planner = spec.planner == decider_info(spec.decider).planner
     variant = ("" if own_planner else f"__{spec.planner}") + ("__compiled" if spec.compile else "")
     variant += "" if spec.offroad_fails else "__offroad-ok"
+    if spec.variant is not None:
+        variant += f"__traffic-{load_variant(spec.variant).name}"
     if spec.checkpoint is not None and Path(spec.checkpoint).resolve() != DEFAULT_CHECKPOINT.resolve():
         variant += f"__{checkpoint_label(Path(spec.checkpoint))}"
     return RUNS / f"{spec.sim}__{spec.decider}__{scope}{variant}"
@@ -433,8 +450,8 @@ def main(argv: list[str] | None = None):
     args = parse_args(argv)
     spec = RunSpec(sim=args.sim, decider=args.decider, planner=args.planner, duration=args.duration,
                    checkpoint=str(args.checkpoint) if decider_info(args.decider).checkpoint else None,
-                   compile=args.compile,
-                   offroad_fails=not args.offroad_ok)
+                   compile=args.compile, offroad_fails=not args.offroad_ok,
+                   variant=None if args.variant is None else str(args.variant))
     tracks = select_tracks(args.protocol, args.scenario, args.tracks)
     checkpoint = args.loaded_checkpoint
     if args.video is not None:

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
-from pathlib import Path
 
 from larl.config import get_scenario
+from larl.paths import EVAL
 
-PROTOCOLS_FILE = Path(__file__).resolve().parents[1] / "eval" / "protocols.json"
+PROTOCOLS_FILE = EVAL / "protocols.json"
 
 
 @dataclass(frozen=True)

@@ -26,12 +26,13 @@ from tqdm import tqdm
 
 from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT
 from larl.env import LARLEnv
+from larl.paths import RESULTS
 from larl.protocols import all_seeds
 from larl.reward import LARL_COMPONENTS
 from larl.state import TrafficState
 from larl.tables import markdown_table
 
-OUT = Path(__file__).resolve().parents[1] / "eval" / "results" / "reward_ranking.md"
+OUT = RESULTS / "reward_ranking.md"
 Behaviour = Callable[[TrafficState, int], int]  # (state, step index) → action
 
 

@@ -35,11 +35,12 @@ from tqdm import tqdm
 
 from larl.config import SIMULATORS, PlannerConfig
 from larl.geometry import bodies_overlap
+from larl.paths import RESULTS
 from larl.scene import Actor, LaneChange, Scene, SpeedChange
 from larl.state import TrafficState, VehicleState
 from larl.step_log import bumper_gap
 
-SAFETY_DIR = Path(__file__).resolve().parents[1] / "eval" / "results" / "safety"
+SAFETY_DIR = RESULTS / "safety"
 CASE_DURATION = 10.0  # [s]
 LANES, EGO_LANE = 3, 1
 EVENT_TIME = 1.0  # [s] when the scripted manoeuvre starts

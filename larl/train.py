@@ -35,6 +35,7 @@ from larl.prompt import PROMPT_VARIANTS
 from larl.scenario_mix import parse_scenarios
 from larl.tables import markdown_table
 from larl.trainers import Trainer, trainer, training_algorithms
+from larl.variants import load_variant
 
 CHECKPOINT = Path("checkpoints") / "last.pt"
 SAVE_EVERY = 1000  # [steps] at most this far apart between checkpoints (PPO: after every update)
@@ -54,6 +55,7 @@ class TrainArgs:
     reward: str = field(default="", metadata={
         "help": f"reward: {', '.join(REWARDS)} (default: the algorithm's: larl for ppo-llm, where simple is the "
                 "ablation; simple, highway-env's, for the baselines as in highway-env's scripts)"})
+    variant: str = field(default="", metadata={"help": "a traffic-variant file (TOML, larl.variants)"})
     planner: str = field(default="slack", metadata={"help": f"planner variant: {', '.join(PLANNER_VARIANTS)}"})
     n_envs: int = field(default=1, metadata={"help": "parallel environment processes"})
     vehicles_count: int = field(default=0, metadata={"help": "background vehicles (0 = the scenario's)"})
@@ -100,7 +102,9 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
     if not args.resume:
         try:
             parse_scenarios(args.scenario)
-        except ValueError as error:
+            if args.variant:
+                load_variant(args.variant).check_simulator(args.sim)
+        except ValueError as error:  # VariantError included
             parser.error(str(error))
     return args
 
@@ -183,7 +187,9 @@ class TrainCallback(BaseCallback):
         save_checkpoint(self.out / CHECKPOINT, trainable=self.trainer.state_dict(policy),
                         optimizer=policy.optimizer.state_dict(), num_timesteps=self.model.num_timesteps,
                         config={"args": dataclasses.asdict(self.args), "method": self.args.algo,
-                                "policy_kwargs": self.trainer.policy_kwargs(self.args)},
+                                "policy_kwargs": self.trainer.policy_kwargs(self.args),
+                                **({"traffic_variant": load_variant(self.args.variant).record()}
+                                   if self.args.variant else {})},
                         observation_dim=int(np.prod(policy.observation_space.shape)))
         self._saved_at = self.model.num_timesteps
         plot_training_curve(self.out)

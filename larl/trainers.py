@@ -33,7 +33,7 @@ def _mix(args: TrainArgs, **kwargs) -> ScenarioMix:
     overrides = {key: value for key, value in (("vehicles_count", args.vehicles_count),
                                                ("duration", float(args.duration))) if value}
     return ScenarioMix(parse_scenarios(args.scenario), simulator=args.sim, reward=args.reward,
-                       planner=args.planner, **overrides, **kwargs)
+                       planner=args.planner, variant=args.variant or None, **overrides, **kwargs)
 
 
 class Trainer:

@@ -73,5 +73,9 @@ def test_offroad_is_reported(sim):
 
 
 def test_unknown_simulator_is_an_error():
+    from larl.config import SIMULATORS
+    from larl.sims import REGISTRY
+
+    assert tuple(REGISTRY) == SIMULATORS  # every simulator the configuration names is registered
     with pytest.raises(ValueError, match="carla"):
         make_simulator("carla", get_scenario("lane-3-density-1.0"), LIMITS)

@@ -13,8 +13,10 @@ import pytest
 from larl.config import get_scenario
 from larl.env import LARLEnv
 from larl.geometry import bodies_overlap, corners
+from larl.paths import SUMO_SCENARIOS
 from larl.sims.placement import initial_traffic, vehicles_per_km_per_lane
-from larl.sims.sumo import EGO_ID, NETWORK_DIR, SumoSimulator, network_path
+from larl.sims.sumo import EGO_ID, SumoSimulator
+from larl.sims.sumo_network import NetworkRequest, network_for
 from larl.state import Control, VehicleState
 from larl.vehicle_model import integrate
 
@@ -158,7 +160,7 @@ def test_one_simulation_per_process_and_idempotent_close(sim):
 
 def test_bad_configuration_is_a_clear_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="make sumo-networks"):
-        network_path(4, tmp_path)
+        network_for(NetworkRequest(7))  # a default network that is not committed
     with pytest.raises(ValueError, match="control limits"):
         SumoSimulator(get_scenario("lane-4-density-2.0"), (1.0, 3.0, 0.05))
 
@@ -182,14 +184,14 @@ def test_lane_keep_episode_through_the_env():
 
 def test_generator_rebuilds_the_committed_networks(tmp_path):
     subprocess.run([sys.executable, "-c", "import sys; sys.path.insert(0, 'sumo_scenarios'); import generate; "
-                    f"from pathlib import Path; generate.build(4, directory=Path({str(tmp_path)!r}))"],
-                   check=True, cwd=Path(__file__).resolve().parents[1])
+                    f"from pathlib import Path; generate.main(Path({str(tmp_path)!r}))"],
+                   check=True, cwd=Path(__file__).resolve().parents[1], capture_output=True)
 
     def body(path: Path) -> list[str]:
         text = path.read_text()
         return text[text.index("-->"):].splitlines()  # everything after netconvert's header comment
 
-    assert body(tmp_path / "highway-4-lanes.net.xml") == body(NETWORK_DIR / "highway-4-lanes.net.xml")
+    assert body(tmp_path / "highway-4-lanes.net.xml") == body(SUMO_SCENARIOS / "highway-4-lanes.net.xml")
 
 
 def test_overlap_test_agrees_with_highway_env():

@@ -7,6 +7,7 @@ import torch
 
 from larl.checkpoint import load_checkpoint
 from larl.env import spaces
+from larl.paths import VARIANTS
 from larl.policy.actor_critic import load_policy
 from larl.policy.backbone import load_model
 from larl.reward import LARL_COMPONENTS
@@ -67,6 +68,8 @@ def test_training_runs_on_sumo_with_parallel_processes(tmp_path):
     (["--scenario", "three-lane,three-lane"], "unknown scenario 'three-lane'"),
     (["--sim", "carla"], "unknown --sim 'carla'"),
     (["--vehicles-count", "-1"], "--vehicles-count must be >= 0"),
+    (["--variant", str(VARIANTS / "imperfect-drivers.toml")], "the highway simulator cannot express them"),
+    (["--variant", "no-such-variant.toml"], "no traffic-variant file at no-such-variant.toml"),
     (["--algo", "dqn-mlp", "--compile"], "--compile applies to a language model's frozen layers; dqn-mlp has none"),
 ])
 def test_bad_arguments_are_one_error_line(argv, message, capsys):

@@ -9,10 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
+from larl.paths import RESULTS, ROOT
 from larl.readme import splice
 
-ROOT = Path(__file__).resolve().parents[2]
-RESULTS = ROOT / "eval" / "results"
 README = ROOT / "README.md"
 
 

@@ -9,7 +9,6 @@ and the time each takes to finish its first lane change (|y − target centre| <
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -17,10 +16,11 @@ import pandas as pd
 from larl.config import LANE_REACHED_TOL, get_scenario
 from larl.env import LARLEnv
 from larl.meta_actions import FASTER, IDLE, LANE_LEFT, LANE_RIGHT, SLOWER
+from larl.paths import RESULTS
 from larl.sims.highway_native import native_meta_action_track
 from larl.tables import markdown_table
 
-OUT = Path(__file__).resolve().parents[2] / "eval" / "results" / "meta_actions.md"
+OUT = RESULTS / "meta_actions.md"
 # 20 s at 5 Hz: a change left at 1 s, faster at 5 s, a change right at 9 s, slower at 14 s
 ACTIONS = [IDLE] * 5 + [LANE_LEFT] + [IDLE] * 14 + [FASTER] + [IDLE] * 19 + [LANE_RIGHT] + [IDLE] * 24 + [SLOWER] \
     + [IDLE] * 35

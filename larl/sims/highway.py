@@ -19,6 +19,15 @@ IDM vehicles stopped behind a closer leader roll back into the traffic behind th
 braking command at standstill holds a vehicle at zero. The ego never reverses;
 ``stock_reversing=True`` restores highway-env's behaviour for the background vehicles.
 
+Traffic variants (:mod:`larl.variants`): the road is built with the variant's lane width and
+speed limit; after highway-env's own placement (whose draws :func:`larl.sims.placement.initial_traffic`
+replays, and checks here), each background vehicle takes the variant's type (length, width,
+comfortable acceleration and deceleration), desired speed (``target_speed``) and IDM/MOBIL
+parameters as instance attributes, and, where vehicles are not all 5-m cars, the positions of
+larl's size-aware placement. A second deviation applies to sized traffic only: the IDM's standstill
+gap is bumper to bumper (:class:`SizedIDM`; stock highway-env keeps 10 m centre to centre, which
+puts a car inside a 15-m truck).
+
 Lane index: ``VehicleState.lane`` is the lane of the nearest centre (:func:`larl.state.lane_index`),
 as in every adapter (highway-env's own ``lane_index`` lags behind a lane change). A collision's
 partner is the crashed vehicle nearest to the ego.
@@ -26,14 +35,22 @@ partner is the crashed vehicle nearest to the ego.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 
-from larl.config import ScenarioConfig
+from larl.config import HIGHWAY_SPEED_LIMIT, VEHICLE_LENGTH, ScenarioConfig
 from larl.scene import Scene
 from larl.sims.base import ControlLimits
+from larl.sims.placement import initial_traffic
 from larl.state import Control, StepResult, TrafficState, VehicleState, lane_index
+from larl.variants import HighwayDrivers, TrafficVariant
+
+# HighwayDrivers field → highway-env IDMVehicle attribute
+IDM_ATTRIBUTES = {"time_wanted": "TIME_WANTED", "delta": "DELTA", "politeness": "POLITENESS",
+                  "lane_change_min_acc_gain": "LANE_CHANGE_MIN_ACC_GAIN",
+                  "lane_change_max_braking_imposed": "LANE_CHANGE_MAX_BRAKING_IMPOSED"}
 
 
 def _scripted_vehicle(road, scene: Scene, k: int):
@@ -61,6 +78,63 @@ def _scripted_vehicle(road, scene: Scene, k: int):
     return ScriptedVehicle()
 
 
+def _sized_idm_class():
+    from highway_env.vehicle.behavior import IDMVehicle
+
+    class SizedIDM(IDMVehicle):
+        """highway-env's IDM with a bumper-to-bumper standstill gap for any two lengths (equal to
+        the stock gap between two 5-m cars)."""
+
+        def desired_gap(self, ego_vehicle, front_vehicle=None, projected: bool = True) -> float:
+            stock = super().desired_gap(ego_vehicle, front_vehicle, projected)
+            return stock + (ego_vehicle.LENGTH + front_vehicle.LENGTH) / 2.0 - VEHICLE_LENGTH
+
+    return SizedIDM
+
+
+def _variant_env_class():
+    from highway_env.envs.highway_env import HighwayEnv
+    from highway_env.road.lane import LineType, StraightLane
+    from highway_env.road.road import Road, RoadNetwork
+
+    class VariantRoadHighwayEnv(HighwayEnv):
+        """``HighwayEnv`` whose straight road has ``config["lane_width"]`` [m] lanes limited to
+        ``config["speed_limit"]`` [m/s] (stock: 4 m, 30 m/s)."""
+
+        def _create_road(self) -> None:
+            lanes, width = self.config["lanes_count"], self.config["lane_width"]
+            network = RoadNetwork()
+            for lane in range(lanes):
+                line_types = [LineType.CONTINUOUS_LINE if lane == 0 else LineType.STRIPED,
+                              LineType.CONTINUOUS_LINE if lane == lanes - 1 else LineType.NONE]
+                network.add_lane("0", "1", StraightLane([0.0, lane * width], [10_000.0, lane * width], width=width,
+                                                        line_types=line_types, speed_limit=self.config["speed_limit"]))
+            self.road = Road(network=network, np_random=self.np_random, record_history=self.config["show_trajectories"],
+                             neighbour_vehicles_connected_lanes=self.config["neighbour_vehicles_connected_lanes"])
+
+    return VariantRoadHighwayEnv
+
+
+def driver_settings(variant: TrafficVariant | None) -> dict[str, dict[str, float]]:
+    """Each background vehicle type's highway-env IDM/MOBIL attributes that differ from stock, by
+    type name (the resolved settings a run records)."""
+    drivers = variant.highway if variant is not None and variant.highway is not None else HighwayDrivers()
+    common = {attribute: getattr(drivers, name) for name, attribute in IDM_ATTRIBUTES.items()
+              if getattr(drivers, name) is not None}
+    if drivers.min_gap is not None:
+        common["DISTANCE_WANTED"] = drivers.min_gap + VEHICLE_LENGTH  # stock: centre to centre of 5-m cars
+    types = variant.vehicle_types if variant is not None else ()
+    settings = {}
+    for vehicle_type in types or ():
+        own = dict(common)
+        if vehicle_type.accel is not None:
+            own["COMFORT_ACC_MAX"] = vehicle_type.accel
+        if vehicle_type.decel is not None:
+            own["COMFORT_ACC_MIN"] = -vehicle_type.decel
+        settings[vehicle_type.name] = {**own, "LENGTH": vehicle_type.length, "WIDTH": vehicle_type.width}
+    return settings or {"car": common}
+
+
 def _normalise(value: float, low: float, high: float) -> float:
     """Inverse of highway-env's ``lmap(u, [-1, 1], [low, high])``."""
     return 2.0 * (value - low) / (high - low) - 1.0
@@ -78,27 +152,42 @@ class HighwaySimulator:
     """One highway-env episode at a time; see the module docstring for conventions."""
 
     def __init__(self, scenario: ScenarioConfig, control_limits: tuple[float, float, float],
-                 vectorised_road: bool = True, stock_reversing: bool = False) -> None:
+                 vectorised_road: bool = True, stock_reversing: bool = False,
+                 variant: TrafficVariant | None = None) -> None:
         from highway_env.envs.highway_env import HighwayEnv
         from highway_env.road.lane import StraightLane
 
-        if scenario.lane_width != StraightLane.DEFAULT_WIDTH:
-            raise ValueError(f"highway-env lanes are {StraightLane.DEFAULT_WIDTH} m wide; "
-                             f"scenario asks for {scenario.lane_width} m")
+        if variant is not None:
+            variant.check_simulator("highway")
+            if not math.isclose(variant.road.lane_width, scenario.lane_width):
+                raise ValueError(f"traffic variant {variant.name!r} has {variant.road.lane_width}-m lanes; the "
+                                 f"scenario {scenario.lane_width}-m (apply the variant to the scenario first)")
         self.scenario = scenario
+        self.variant = variant
         self.vectorised_road = vectorised_road
         self.stock_reversing = stock_reversing
         self.limits = ControlLimits.from_limits(control_limits)
-        self.env = HighwayEnv(config=highway_env_config(scenario, {
+        config = highway_env_config(scenario, {
             "type": "ContinuousAction", "acceleration_range": self.limits.accel_range,
             "steering_range": self.limits.steer_range, "longitudinal": True, "lateral": True, "dynamical": False,
-            "clip": True}))
+            "clip": True})
+        stock_road = variant is None and scenario.lane_width == StraightLane.DEFAULT_WIDTH
+        if stock_road:
+            self.env = HighwayEnv(config=config)
+        else:
+            limit = variant.road.speed_limit if variant is not None and variant.road.speed_limit else None
+            self.env = _variant_env_class()(config={**config, "lane_width": scenario.lane_width,
+                                                    "speed_limit": limit or HIGHWAY_SPEED_LIMIT})
+        self.drivers = driver_settings(variant)
         self._ids: dict[int, int] = {}
 
     # ------------------------------------------------------------------ protocol
     def reset(self, seed: int | None = None) -> TrafficState:
-        self.env.reset(seed=self.scenario.seed if seed is None else seed)
+        seed = self.scenario.seed if seed is None else seed
+        self.env.reset(seed=seed)
         road = self.env.unwrapped.road
+        if self.variant is not None:
+            self._apply_variant(road, seed)
         from larl.sims.highway_road import ForwardOnlyRoad, ForwardOnlyVectorisedRoad
 
         # stateless subclasses: the same road, faster methods and no reversing
@@ -106,6 +195,30 @@ class HighwaySimulator:
         road.ego, road.stock_reversing = self.env.unwrapped.vehicle, self.stock_reversing
         self._ids = {id(v): i for i, v in enumerate(road.vehicles)}
         return self.state()
+
+    def _apply_variant(self, road, seed: int | None) -> None:
+        """Give the background vehicles the variant's types, desired speeds and drivers (and, for
+        sized traffic, larl's size-aware positions); the placement replay must match highway-env's."""
+        if seed is None:
+            raise ValueError("a traffic variant needs a seeded reset (its types and desired speeds derive from it)")
+        placed = initial_traffic(self.scenario, int(seed), self.variant)
+        replay = initial_traffic(self.scenario, int(seed), dataclasses.replace(self.variant, vehicle_types=()))
+        if len(placed) != len(road.vehicles) or any(
+                abs(v.position[0] - p.x) > 1e-6 or abs(v.speed - p.speed) > 1e-9
+                for v, p in zip(road.vehicles, replay, strict=False)):
+            raise RuntimeError(f"larl's placement replay differs from highway-env's for seed {seed}")
+        sized = _sized_idm_class() if self.variant.sized else None
+        for vehicle, place in zip(road.vehicles[1:], placed[1:], strict=True):
+            for attribute, value in self.drivers.get(place.vehicle_type, self.drivers.get("car", {})).items():
+                setattr(vehicle, attribute, value)
+            vehicle.diagonal = math.hypot(vehicle.LENGTH, vehicle.WIDTH)
+            vehicle.target_speed = place.desired_speed
+            if sized is not None:
+                vehicle.__class__ = sized
+        if sized is not None:
+            for vehicle, place in zip(road.vehicles, placed, strict=True):
+                vehicle.position = np.array([place.x, vehicle.position[1]])
+                vehicle.on_state_update()
 
     def reset_scene(self, scene: Scene) -> TrafficState:
         """Start an episode with exactly ``scene``'s actors (highway-env ``Vehicle`` objects that

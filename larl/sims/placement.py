@@ -15,11 +15,22 @@ highway-env itself). Positions are vehicle centres along the road [m].
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
-from larl.config import EGO_INITIAL_SPEED, EGO_SPACING, INITIAL_SPEED_RANGE, ScenarioConfig, expected_vehicle_gap
+from larl.config import (
+    EGO_INITIAL_SPEED,
+    EGO_SPACING,
+    HIGHWAY_SPEED_LIMIT,
+    INITIAL_SPEED_RANGE,
+    VEHICLE_LENGTH,
+    VEHICLE_WIDTH,
+    ScenarioConfig,
+    expected_vehicle_gap,
+)
+from larl.variants import SPAWN_BUMPER_GAP, TrafficVariant
 
 IDM_DELTA_RANGE = (3.5, 4.5)  # highway-env's IDMVehicle.randomize_behavior draw (consumed, not used)
 
@@ -28,7 +39,11 @@ IDM_DELTA_RANGE = (3.5, 4.5)  # highway-env's IDMVehicle.randomize_behavior draw
 class PlacedVehicle:
     x: float  # [m] centre, along the road
     lane: int  # larl lane index, 0 = leftmost (highway-env's lane id)
-    speed: float  # [m/s]; for background vehicles also their desired speed (IDM target speed)
+    speed: float  # [m/s]
+    desired_speed: float  # [m/s] the IDM target speed (default traffic: the initial speed)
+    length: float = VEHICLE_LENGTH  # [m]
+    width: float = VEHICLE_WIDTH  # [m]
+    vehicle_type: str = "car"  # the traffic variant's type name ("ego" for the ego)
 
 
 def placement_offset(speed: float, spacing: float, lanes: int) -> float:
@@ -36,27 +51,58 @@ def placement_offset(speed: float, spacing: float, lanes: int) -> float:
     return expected_vehicle_gap(1.0 / spacing, lanes, speed)
 
 
-def initial_traffic(scenario: ScenarioConfig, seed: int) -> list[PlacedVehicle]:
-    """The ego (first) and the ``scenario.vehicles_count`` background vehicles for ``seed``."""
+def initial_traffic(scenario: ScenarioConfig, seed: int, variant: TrafficVariant | None = None) -> list[PlacedVehicle]:
+    """The ego (first) and the ``scenario.vehicles_count`` background vehicles for ``seed``.
+
+    A traffic ``variant`` scales the speed range with its speed limit (highway-env draws
+    U(0.7, 0.8) · limit), gives each background vehicle a type and a desired speed from streams of
+    their own, and, when some vehicles are not 5-m cars, moves vehicles forward along their lane
+    until consecutive bodies are ``SPAWN_BUMPER_GAP`` apart (:func:`spread_sized`)."""
     rng = np.random.default_rng(seed)
     lanes = scenario.lanes
     placed: list[PlacedVehicle] = []
+    limit = variant.road.speed_limit if variant is not None and variant.road.speed_limit else HIGHWAY_SPEED_LIMIT
+    speed_range = tuple(v * limit / HIGHWAY_SPEED_LIMIT for v in INITIAL_SPEED_RANGE)
 
     def create_random(speed: float | None, spacing: float) -> PlacedVehicle:
         rng.choice(["0"])  # highway-env draws the road segment (one: "0" → "1") ...
         rng.choice(["1"])
         lane = int(rng.choice(lanes))  # ... then the lane
         if speed is None:
-            speed = float(rng.uniform(*INITIAL_SPEED_RANGE))
+            speed = float(rng.uniform(*speed_range))
         offset = placement_offset(speed, spacing, lanes)
         x0 = max(v.x for v in placed) if placed else 3.0 * offset
-        return PlacedVehicle(x=float(x0 + offset * rng.uniform(0.9, 1.1)), lane=lane, speed=speed)
+        return PlacedVehicle(x=float(x0 + offset * rng.uniform(0.9, 1.1)), lane=lane, speed=speed,
+                             desired_speed=speed)
 
-    placed.append(create_random(EGO_INITIAL_SPEED, EGO_SPACING))
+    placed.append(dataclasses.replace(create_random(EGO_INITIAL_SPEED, EGO_SPACING), vehicle_type="ego"))
     for _ in range(scenario.vehicles_count):
         placed.append(create_random(None, 1.0 / scenario.vehicles_density))
         rng.uniform(*IDM_DELTA_RANGE)
-    return placed
+    if variant is None:
+        return placed
+    count = len(placed) - 1
+    types, factors = variant.vehicle_type_draws(seed, count), variant.desired_speed_factors(seed, count)
+    placed[1:] = [dataclasses.replace(v, length=t.length, width=t.width, vehicle_type=t.name,
+                                      desired_speed=float(min(v.speed * f, limit)))
+                  for v, t, f in zip(placed[1:], types, factors, strict=True)]
+    return spread_sized(placed) if variant.sized else placed
+
+
+def spread_sized(placed: list[PlacedVehicle], gap: float = SPAWN_BUMPER_GAP) -> list[PlacedVehicle]:
+    """``placed`` with each vehicle moved forward (never back) until it is ``gap`` [m] bumper to
+    bumper ahead of the vehicle behind it in its lane (the ego first, order kept)."""
+    moved = list(placed)
+    for lane in {v.lane for v in placed}:
+        behind = None
+        for i in sorted((i for i, v in enumerate(placed) if v.lane == lane), key=lambda i: placed[i].x):
+            vehicle = moved[i]
+            if behind is not None:
+                least = behind.x + (behind.length + vehicle.length) / 2.0 + gap
+                if vehicle.x < least:
+                    moved[i] = vehicle = dataclasses.replace(vehicle, x=least)
+            behind = vehicle
+    return moved
 
 
 def vehicles_per_km_per_lane(scenario: ScenarioConfig) -> float:

@@ -60,10 +60,11 @@ from larl.geometry import bodies_overlap
 from larl.scene import Scene
 from larl.sims.base import ControlLimits
 from larl.sims.placement import PlacedVehicle, initial_traffic
+from larl.sims.sumo_network import NetworkRequest, network_for
 from larl.state import Control, StepResult, TrafficState, VehicleState, lane_index
+from larl.variants import SumoDrivers, TrafficVariant
 from larl.vehicle_model import integrate
 
-NETWORK_DIR = Path(__file__).resolve().parents[2] / "sumo_scenarios"
 EGO_ID = "ego"
 EGO_MAX_SPEED = 40.0  # [m/s] highway-env's Vehicle.MAX_SPEED
 
@@ -79,15 +80,6 @@ def _libsumo():
     return libsumo
 
 
-def network_path(lanes: int, directory: Path = NETWORK_DIR) -> Path:
-    """The committed ``.net.xml`` for a ``lanes``-lane highway; a clear error if it is missing."""
-    path = Path(directory) / f"highway-{lanes}-lanes.net.xml"
-    if not path.is_file():
-        raise FileNotFoundError(f"no SUMO network for {lanes} lanes at {path}; "
-                                "build it with `make sumo-networks` (sumo_scenarios/generate.py)")
-    return path
-
-
 def _vehicle_row(vid: str, vtype: str, sumo_lane: int, centre_x: float, length: float, speed: float,
                  extra: str = "") -> str:
     """One ``<vehicle>`` departing at t = 0 with its centre at ``centre_x`` [m] (SUMO: front bumper)."""
@@ -101,19 +93,58 @@ def _ego_type() -> str:
             f'emergencyDecel="{EGO_MAX_DECELERATION}" speedDev="0"/>')
 
 
-def route_xml(traffic: list[PlacedVehicle], lanes: int, config: SumoConfig) -> str:
-    """The episode's vehicle types and vehicles (ego first), all departing at t = 0."""
-    background = (f'<vType id="background" carFollowModel="IDM" accel="{config.accel}" decel="{config.decel}" '
-                  f'tau="{config.tau}" minGap="{config.min_gap}" delta="{config.delta}" '
-                  f'emergencyDecel="{config.emergency_decel}" sigma="{config.sigma}" speedDev="0" '
-                  f'laneChangeModel={quoteattr(config.lane_change_model)} length="{VEHICLE_LENGTH}" '
-                  f'width="{VEHICLE_WIDTH}" maxSpeed="{EGO_MAX_SPEED}"/>')
+def background_types(config: SumoConfig, variant: TrafficVariant | None = None) -> dict[str, dict[str, str]]:
+    """Each background vehicle type's SUMO ``vType`` attributes, by type name: the default traffic's
+    one type ``background`` (SUMO's IDM with highway-env's IDMVehicle parameters), or a variant's
+    types with its drivers' model and parameters (a parameter the variant leaves out keeps
+    ``config``'s; ``delta`` only for the models that have it)."""
+    drivers = variant.sumo if variant is not None and variant.sumo is not None else SumoDrivers()
+    model = drivers.car_follow_model
+
+    def pick(value, default):
+        return default if value is None else value
+
+    common = {"carFollowModel": model, "tau": pick(drivers.tau, config.tau),
+              "minGap": pick(drivers.min_gap, config.min_gap), "emergencyDecel": config.emergency_decel,
+              "sigma": pick(drivers.sigma, config.sigma), "speedDev": 0,
+              "laneChangeModel": config.lane_change_model, "maxSpeed": EGO_MAX_SPEED}
+    if model in ("IDM", "EIDM"):
+        common["delta"] = config.delta
+    for key, value in (("actionStepLength", drivers.action_step_length), ("lcAssertive", drivers.lc_assertive),
+                       ("lcCooperative", drivers.lc_cooperative), ("lcSpeedGain", drivers.lc_speed_gain),
+                       ("lcKeepRight", drivers.lc_keep_right)):
+        if value is not None:
+            common[key] = value
+    if variant is None or not variant.vehicle_types:
+        types = {"background": (VEHICLE_LENGTH, VEHICLE_WIDTH, None, None)}
+    else:
+        types = {f"background-{t.name}": (t.length, t.width, t.accel, t.decel) for t in variant.vehicle_types}
+    return {name: {"accel": str(pick(accel, config.accel)), "decel": str(pick(decel, config.decel)),
+                   **{k: str(v) for k, v in common.items()}, "length": str(length), "width": str(width)}
+            for name, (length, width, accel, decel) in types.items()}
+
+
+def _vtype(name: str, attributes: dict[str, str]) -> str:
+    return f"<vType id={quoteattr(name)} " + " ".join(f"{k}={quoteattr(v)}" for k, v in attributes.items()) + "/>"
+
+
+def route_xml(traffic: list[PlacedVehicle], lanes: int, config: SumoConfig,
+              variant: TrafficVariant | None = None) -> str:
+    """The episode's vehicle types and vehicles (ego first), all departing at t = 0; each background
+    vehicle's ``speedFactor`` is its desired speed over the lane's speed limit (SUMO refuses a
+    departure above it: a vehicle that wants to be slower than it starts departs at its initial
+    speed's factor, and :meth:`SumoSimulator.reset` lowers it after insertion)."""
+    types = background_types(config, variant)
+    limit = variant.road.speed_limit if variant is not None and variant.road.speed_limit else config.lane_speed_limit
     route = f'<route id="r" edges={quoteattr(config.edge_id)}/>'
-    rows = ["<routes>", f"    {background}", f"    {_ego_type()}", f"    {route}"]
+    rows = ["<routes>", *(f"    {_vtype(name, a)}" for name, a in types.items()), f"    {_ego_type()}", f"    {route}"]
     for index, vehicle in enumerate(traffic):
-        vid, vtype = (EGO_ID, "ego") if index == 0 else (str(index), "background")
-        speed_factor = "" if index == 0 else f' speedFactor="{vehicle.speed / config.lane_speed_limit!r}"'
-        rows.append(_vehicle_row(vid, vtype, lanes - 1 - vehicle.lane, vehicle.x, VEHICLE_LENGTH, vehicle.speed,
+        if index == 0:
+            vid, vtype, speed_factor = EGO_ID, "ego", ""
+        else:
+            vid, vtype = str(index), "background" if "background" in types else f"background-{vehicle.vehicle_type}"
+            speed_factor = f' speedFactor="{max(vehicle.desired_speed, vehicle.speed) / limit!r}"'
+        rows.append(_vehicle_row(vid, vtype, lanes - 1 - vehicle.lane, vehicle.x, vehicle.length, vehicle.speed,
                                  speed_factor))
     rows.append("</routes>")
     return "\n".join(rows) + "\n"
@@ -139,12 +170,21 @@ class SumoSimulator:
     """One SUMO episode at a time; see the module docstring for conventions."""
 
     def __init__(self, scenario: ScenarioConfig, control_limits: tuple[float, float, float],
-                 config: SumoConfig | None = None, network_dir: Path = NETWORK_DIR) -> None:
+                 config: SumoConfig | None = None, variant: TrafficVariant | None = None) -> None:
         self.traci = _libsumo()
         self.scenario = scenario
         self.config = config or SumoConfig()
+        self.variant = variant
+        if variant is not None:
+            variant.check_simulator("sumo")
+            if not math.isclose(variant.road.lane_width, scenario.lane_width):
+                raise ValueError(f"traffic variant {variant.name!r} has {variant.road.lane_width}-m lanes; the "
+                                 f"scenario {scenario.lane_width}-m (apply the variant to the scenario first)")
         self.limits = ControlLimits.from_limits(control_limits)
-        self.network = network_path(scenario.lanes, network_dir)
+        speed_limit = variant.road.speed_limit if variant is not None and variant.road.speed_limit else None
+        self.network = network_for(NetworkRequest(
+            scenario.lanes, scenario.lane_width, speed_limit or self.config.lane_speed_limit,
+            self.config.road_length, self.config.edge_id))
         self.substeps = round(scenario.dt / self.config.step_length)
         step_ms = self.config.step_length * 1000.0
         exact = math.isclose(self.substeps * self.config.step_length, scenario.dt)
@@ -165,11 +205,16 @@ class SumoSimulator:
         seed = self.scenario.seed if seed is None else seed
         if seed is None:
             seed = int(np.random.SeedSequence().entropy % (2**31 - 1))
-        traffic = initial_traffic(self.scenario, int(seed))
+        traffic = initial_traffic(self.scenario, int(seed), self.variant)
         self._scene = None
-        self._routes.write_text(route_xml(traffic, self.scenario.lanes, self.config))
+        self._routes.write_text(route_xml(traffic, self.scenario.lanes, self.config, self.variant))
         ego = traffic[0]
-        return self._start_episode(int(seed), len(traffic), (ego.x, ego.lane, ego.speed))
+        state = self._start_episode(int(seed), len(traffic), (ego.x, ego.lane, ego.speed))
+        limit = self.traci.lane.getMaxSpeed(f"{self.config.edge_id}_0")
+        for index, vehicle in enumerate(traffic[1:], start=1):
+            if vehicle.desired_speed < vehicle.speed:  # departed at its initial speed's factor (route_xml)
+                self.traci.vehicle.setSpeedFactor(str(index), vehicle.desired_speed / limit)
+        return state
 
     def reset_scene(self, scene: Scene) -> TrafficState:
         """Start an episode with exactly ``scene``'s actors, moved along their scripts."""
