@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 
 .PHONY: setup test lint bench bench-core bench-policy bench-sims bench-eval sumo-networks eval-sumo eval-highway eval-cross \
-	eval-ablation eval-safety eval-larl eval-larl-seeds report train-three-lane train-challenging train-baselines ship-checkpoints reward-ranking
+	eval-ablation eval-safety eval-robustness eval-larl eval-larl-seeds report train-three-lane train-challenging train-baselines ship-checkpoints reward-ranking
 
 setup:
 	$(PYTHON) -m venv $(VENV)
@@ -73,6 +73,14 @@ SAFETY_DECIDERS ?= $(RULE_DECIDERS)
 eval-safety:
 	for s in highway sumo; do for d in $(SAFETY_DECIDERS); do \
 		$(PY) -m larl.safety_suite --sim $$s --decider $$d || exit 1; done; done
+	$(PY) -m larl.report
+
+# every traffic variant in eval/variants/ on the challenging protocol: lane keep, the rule decider and LA-RL,
+# in SUMO and in highway-env where the variant applies (larl.robustness); ROBUSTNESS_DECIDERS to choose
+ROBUSTNESS_DECIDERS ?= keep rule larl
+eval-robustness:
+	$(PY) -m larl.robustness --deciders $(ROBUSTNESS_DECIDERS) --workers $(EVAL_WORKERS) \
+		$(if $(EVAL_TRACKS),--tracks $(EVAL_TRACKS),)
 	$(PY) -m larl.report
 
 report:

@@ -23,6 +23,10 @@ simulator, decider, planner variant and the checkpoint's training reward); for e
 - ``safety_suite``: the scripted safety cases (:mod:`larl.safety_suite`) per simulator, decider
   and family: cases, those the oracle calls avoidable in lane, collisions in those and in the
   others;
+- ``robustness`` (with ``robustness_cross_sim`` and ``fig_robustness.png``): the runs under a
+  traffic variant (:mod:`larl.robustness`), S.R. per simulator, method and variant on the
+  challenging settings, the paired change against the default traffic (McNemar), and each
+  variant's cross-simulator gap; every other table holds the default traffic only;
 - ``before_after``: success rates before the safety layer (metrics version 1, extracted from git
   by :mod:`larl.before_after`) and now, paired over the tracks in both.
 
@@ -58,6 +62,7 @@ from larl.tables import markdown_table  # noqa: E402
 from larl.taxonomy import CLASSES  # noqa: E402
 
 REPORT = RUNS.parent / "report"
+DEFAULT_TRAFFIC = "default"  # the traffic column of runs without a traffic variant
 SHORT_LABELS = {"Lane keep + MPC": "keep", "Rule (gap acceptance) + MPC": "rule"}
 DENSITY_LABELS = {"lane-3-density-1.0": "Low", "lane-3-density-2.0": "Medium", "lane-3-density-3.0": "High"}
 SETTING_LABELS = {"lane-4-density-2.0": "L4-D2.0", "lane-5-density-2.5": "L5-D2.5", "lane-5-density-3.0": "L5-D3.0"}
@@ -104,15 +109,86 @@ def load_tracks(runs: Path = RUNS, shortened: bool = False) -> pd.DataFrame:
         if config.get("duration") is not None and not shortened:
             continue
         seed = training_seed(config)
+        traffic = (config.get("traffic_variant") or {}).get("name", DEFAULT_TRAFFIC)
         for t in tracks:
-            key = config["sim"], method_label(config), t["scenario"], t["index"], seed
+            key = config["sim"], method_label(config), t["scenario"], t["index"], seed, traffic
             if key in source:  # two configurations of one method (say eager and --compile): never mixed
-                raise ValueError(f"track {key[3]} of {key[2]} for {key[1]} in {key[0]} is in two runs: "
-                                 f"{source[key].name} and {out.name}; remove one")
+                raise ValueError(f"track {key[3]} of {key[2]} for {key[1]} in {key[0]} ({traffic} traffic) is in two "
+                                 f"runs: {source[key].name} and {out.name}; remove one")
             source[key] = out
             rows.append({"sim": key[0], "method": key[1], "scenario": key[2], "index": key[3], "training_seed": seed,
-                         **t["metrics"]})
+                         "traffic": traffic, **t["metrics"]})
     return pd.DataFrame(rows)
+
+
+def robustness_table(tracks: pd.DataFrame, scenarios: list[str]) -> pd.DataFrame:
+    """Per simulator, method and traffic variant, over ``scenarios`` pooled: S.R. with its 95 % CI,
+    and the paired change against the default traffic on the same seeds (exact McNemar test)."""
+    t = tracks[tracks["scenario"].isin(scenarios)]
+    rows = []
+    for (sim, method, traffic), g in t[t["traffic"] != DEFAULT_TRAFFIC].groupby(["sim", "method", "traffic"]):
+        base = t[(t["sim"] == sim) & (t["method"] == method) & (t["traffic"] == DEFAULT_TRAFFIC)]
+        paired = g.merge(base, on=["scenario", "index"], suffixes=("", "_default"))
+        r = next(summarise_tracks(g, ["sim"]).itertuples())
+        row = {"Simulator": sim, "Method": method, "Traffic variant": traffic, "Tracks": len(g),
+               "S.R. [%] [95% CI]": _sr(r), "S.R. survivable [%]": f"{r.sr_survivable:.1f}"}
+        if len(paired):
+            only_variant, only_default, p = mcnemar_exact(paired["success"].astype(bool).tolist(),
+                                                          paired["success_default"].astype(bool).tolist())
+            change = 100 * (paired["success"].astype(bool).mean() - paired["success_default"].astype(bool).mean())
+            row.update({"Paired tracks": len(paired),
+                        "S.R. default traffic [%]": f"{100 * paired['success_default'].astype(bool).mean():.1f}",
+                        "Change [pp]": f"{change:+.1f}", "Only variant / only default succeeded":
+                            f"{only_variant} / {only_default}", "McNemar p": f"{p:.3g}"})
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def robustness_cross_sim(tracks: pd.DataFrame, scenarios: list[str]) -> pd.DataFrame:
+    """Per method and traffic (default included): S.R. in each simulator over the tracks run in both,
+    and SUMO's minus highway-env's."""
+    t = tracks[tracks["scenario"].isin(scenarios)]
+    rows = []
+    for (method, traffic), g in t.groupby(["method", "traffic"]):
+        hw, su = g[g["sim"] == "highway"], g[g["sim"] == "sumo"]
+        paired = hw.merge(su, on=["scenario", "index"], suffixes=("_highway", "_sumo"))
+        if paired.empty:
+            continue
+        a, b = (100 * paired[f"success_{s}"].astype(bool).mean() for s in ("highway", "sumo"))
+        rows.append({"Method": method, "Traffic variant": traffic, "Paired tracks": len(paired),
+                     "S.R. highway-env [%]": f"{a:.1f}", "S.R. SUMO [%]": f"{b:.1f}", "SUMO − highway-env [pp]":
+                         f"{b - a:+.1f}"})
+    return pd.DataFrame(rows)
+
+
+def robustness_figure(tracks: pd.DataFrame, scenarios: list[str], out: Path) -> Path | None:
+    """``fig_robustness.png``: one heat map per simulator, methods × traffic (default first), cells
+    the S.R. [%] over ``scenarios`` with the change against the default traffic written in."""
+    t = tracks[tracks["scenario"].isin(scenarios)]
+    if not (t["traffic"] != DEFAULT_TRAFFIC).any():
+        return None
+    sims = [s for s in dict.fromkeys(t["sim"]) if (t[t["sim"] == s]["traffic"] != DEFAULT_TRAFFIC).any()]
+    variants = [DEFAULT_TRAFFIC, *sorted(set(t["traffic"]) - {DEFAULT_TRAFFIC})]
+    methods = list(dict.fromkeys(t["method"]))
+    fig, axes = plt.subplots(len(sims), 1, figsize=(max(7.0, 1.1 * len(variants) + 3),
+                                                    0.6 * len(methods) * len(sims) + 1.5),
+                             squeeze=False)
+    for ax, sim in zip(axes[:, 0], sims, strict=True):
+        rates = t[t["sim"] == sim].groupby(["method", "traffic"])["success"].mean().mul(100)
+        grid = np.array([[rates.get((m, v), np.nan) for v in variants] for m in methods])
+        ax.imshow(grid, cmap="RdYlGn", vmin=0, vmax=100, aspect="auto")
+        for i, j in np.ndindex(grid.shape):
+            if not np.isnan(grid[i, j]):
+                change = "" if j == 0 or np.isnan(grid[i, 0]) else f"\n{grid[i, j] - grid[i, 0]:+.0f}"
+                ax.text(j, i, f"{grid[i, j]:.0f}{change}", ha="center", va="center", fontsize=7)
+        ax.set_xticks(range(len(variants)), variants, rotation=35, ha="right", fontsize=7)
+        ax.set_yticks(range(len(methods)), methods, fontsize=7)
+        ax.set_title(f"{sim}: S.R. [%] on the challenging settings (below: change vs default traffic)", fontsize=8)
+    fig.tight_layout()
+    path = out / "fig_robustness.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
 
 
 def training_seed(config: dict) -> int:
@@ -348,9 +424,10 @@ def taxonomy_table(tracks: pd.DataFrame, scenarios: list[str], dt: float = 0.2) 
 
 def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, shortened: bool = False) -> list[str]:
     """Write every table and figure the runs allow; returns the report as Markdown lines."""
-    every_seed = load_tracks(runs, shortened)
-    if every_seed.empty:
+    every_traffic = load_tracks(runs, shortened)
+    if every_traffic.empty:
         raise SystemExit(f"no evaluation runs under {runs}; run `make eval-sumo` / `make eval-cross` first")
+    every_seed = every_traffic[every_traffic["traffic"] == DEFAULT_TRAFFIC]  # the paper's tables: default traffic
     tracks = every_seed[every_seed["training_seed"] == 0]  # the tables: training seed 0 (the shipped checkpoints)
     agg = aggregate(tracks)
     out.mkdir(parents=True, exist_ok=True)
@@ -374,6 +451,16 @@ def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, s
         lines += write_table("before_after", changes, "Before and after the safety layer (paired over the same "
                              "seeds; before = metrics version 1, `python -m larl.before_after`)", out) + [""]
     three, hard = list(DENSITY_LABELS), list(SETTING_LABELS)
+    seed0 = every_traffic[every_traffic["training_seed"] == 0]
+    robustness = robustness_table(seed0, hard)
+    if not robustness.empty:
+        lines += write_table("robustness", robustness, "Robustness: S.R. per traffic variant on the challenging "
+                             "settings, and the paired change against the default traffic (`make eval-robustness`)",
+                             out) + [""]
+        lines += write_table("robustness_cross_sim", robustness_cross_sim(seed0, hard), "Robustness across "
+                             "simulators: S.R. per traffic variant over the tracks run in both", out) + [""]
+        figure = robustness_figure(seed0, hard, out)
+        lines += [f"![{figure.stem}](eval/results/report/{figure.name})", ""]
     for sim in dict.fromkeys(agg["sim"]):
         a, t = agg[agg["sim"] == sim], tracks[tracks["sim"] == sim]
         table2 = metric_rows(a, three, DENSITY_LABELS, "Density")

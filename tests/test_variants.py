@@ -189,3 +189,24 @@ def test_a_varied_run_records_its_variant_and_cannot_pass_for_a_default_one(tmp_
         evaluate(["--decider", "keep", "--sim", "sumo", "--scenario", "lane-3-density-1.0", "--tracks", "1",
                   "--duration", "2", "--out", str(out)])
     assert math.isclose(json.loads((out / "config.json").read_text())["traffic_variant"]["road"]["lane_width"], 3.25)
+
+
+def test_robustness_runs_skip_what_a_simulator_cannot_express_and_report_the_paired_change(tmp_path):
+    from larl.report import build
+    from larl.robustness import commands
+
+    files = [VARIANTS / "imperfect-drivers.toml", VARIANTS / "narrow-lanes.toml"]
+    runs, skipped = commands(files, ["keep", "larl"], ["sumo", "highway"], "challenging", 1, 2)
+    assert len(runs) == 6 and skipped == [s for s in skipped if s.startswith("imperfect-drivers in highway")]
+    assert all(("--compile" in line) == ("larl" in line) for line in runs)
+
+    out = tmp_path / "runs"
+    common = ["--decider", "keep", "--scenario", "lane-4-density-2.0", "--tracks", "2", "--duration", "3"]
+    for sim in ("sumo", "highway"):
+        evaluate([*common, "--sim", sim, "--out", str(out / f"{sim}__default")])
+        evaluate([*common, "--sim", sim, "--variant", str(files[1]), "--out", str(out / f"{sim}__narrow")])
+    lines = build(out, tmp_path / "report", readme=None, shortened=True)
+    table = (tmp_path / "report" / "robustness.csv").read_text()
+    assert "narrow-lanes" in table and table.count("\n") == 3  # header + one row per simulator
+    assert (tmp_path / "report" / "fig_robustness.png").stat().st_size > 5_000
+    assert any("| Lane keep + MPC | 2 |" in line for line in lines if "Paired" not in line)  # default tables intact
