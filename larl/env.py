@@ -2,7 +2,9 @@
 
 ``gymnasium.make("larl/LARL-v0", scenario="lane-4-density-2.0", simulator="highway")``.
 ``variant``: a traffic variant (:mod:`larl.variants`: a file or an object) for the background
-traffic and the road. Actions (``actions="lateral"``, default): ``Discrete(3)`` = 0 left change, 1 lane keep, 2 right
+traffic and the road; ``simulator_settings``: the backend's own options
+(:func:`larl.sims.make_simulator`, e.g. ``{"config": SumoConfig(lane_change_duration=0.0)}``).
+Actions (``actions="lateral"``, default): ``Discrete(3)`` = 0 left change, 1 lane keep, 2 right
 change, through the MPC-DCBF planner; ``actions="meta"``: highway-env's five meta-actions through
 its low-level controller (:mod:`larl.action_layers`). Observation: the float64
 array encoding of the ``TrafficState`` (:func:`larl.state.encode`). Each step returns in
@@ -47,7 +49,8 @@ class LARLEnv(gym.Env):
     def __init__(self, scenario: str = "lane-3-density-1.0", simulator: str = "highway", reward: str = "larl",
                  planner: str | PlannerConfig = "slack", max_vehicles: int | None = None,
                  reward_config: RewardConfig | None = None, actions: str = "lateral",
-                 variant: TrafficVariant | str | Path | None = None, **scenario_overrides: object) -> None:
+                 variant: TrafficVariant | str | Path | None = None, simulator_settings: dict | None = None,
+                 **scenario_overrides: object) -> None:
         super().__init__()
         if actions not in ACTION_LAYERS:
             raise ValueError(f"unknown action layer {actions!r}; known: {', '.join(ACTION_LAYERS)}")
@@ -63,7 +66,8 @@ class LARLEnv(gym.Env):
         if not math.isclose(scenario_config.dt, cfg.dt):
             raise ValueError(f"planner Δt {cfg.dt} s differs from the scenario's control step {scenario_config.dt} s")
         self.actions = ACTION_LAYERS[actions](cfg)
-        self.sim = make_simulator(simulator, scenario_config, self.actions.limits, self.variant)
+        self.sim = make_simulator(simulator, scenario_config, self.actions.limits, self.variant,
+                                  **(simulator_settings or {}))
         self.reward = REWARD_CLASSES[reward](self.config.reward_config, scenario_config, cfg.r_roi)
         self.observation_space, self.action_space = spaces(observation.max_vehicles, actions)
         self.state: TrafficState | None = None

@@ -210,3 +210,21 @@ def test_robustness_runs_skip_what_a_simulator_cannot_express_and_report_the_pai
     assert "narrow-lanes" in table and table.count("\n") == 3  # header + one row per simulator
     assert (tmp_path / "report" / "fig_robustness.png").stat().st_size > 5_000
     assert any("| Lane keep + MPC | 2 |" in line for line in lines if "Paired" not in line)  # default tables intact
+
+
+def test_the_env_passes_a_simulators_own_settings():
+    from larl.config import SumoConfig
+
+    env = LARLEnv("lane-3-density-1.0", simulator="sumo", vehicles_count=2,
+                  simulator_settings={"config": SumoConfig(lane_change_duration=0.0, tau=1.0)})
+    try:
+        env.reset(seed=0)
+        import libsumo
+
+        assert libsumo.vehicletype.getTau("background") == 1.0
+    finally:
+        env.close()
+    with pytest.raises(TypeError, match="stock_reversing"):
+        LARLEnv("lane-3-density-1.0", simulator="sumo", simulator_settings={"stock_reversing": True})
+    with pytest.raises(ValueError, match="IDM has no driver imperfection"):
+        SumoConfig(sigma=0.5)

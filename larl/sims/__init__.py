@@ -18,7 +18,7 @@ from larl.variants import TrafficVariant
 
 @dataclass(frozen=True)
 class SimulatorInfo:
-    build: Callable[..., Simulator]  # (scenario, control_limits, variant) -> Simulator
+    build: Callable[..., Simulator]  # (scenario, control_limits, variant, **settings) -> Simulator
     one_per_process: bool  # only one instance may run in a process (libsumo)
     # its own settings as a run records them ("sumo" key of a run's config.json), and, under a
     # traffic variant, what the variant resolves to in this simulator
@@ -26,16 +26,16 @@ class SimulatorInfo:
     resolved: Callable[[TrafficVariant], dict]
 
 
-def _highway(scenario, control_limits, variant):
+def _highway(scenario, control_limits, variant, **settings):
     from larl.sims.highway import HighwaySimulator
 
-    return HighwaySimulator(scenario, control_limits, variant=variant)
+    return HighwaySimulator(scenario, control_limits, variant=variant, **settings)
 
 
-def _sumo(scenario, control_limits, variant):
+def _sumo(scenario, control_limits, variant, **settings):
     from larl.sims.sumo import SumoSimulator
 
-    return SumoSimulator(scenario, control_limits, variant=variant)
+    return SumoSimulator(scenario, control_limits, variant=variant, **settings)
 
 
 def _highway_resolved(variant: TrafficVariant) -> dict:
@@ -64,10 +64,12 @@ def simulator_info(name: str) -> SimulatorInfo:
 
 
 def make_simulator(name: str, scenario: ScenarioConfig, control_limits: tuple[float, float, float],
-                   variant: TrafficVariant | None = None) -> Simulator:
+                   variant: TrafficVariant | None = None, **settings: object) -> Simulator:
     """Build the backend called ``name`` for ``scenario`` (and traffic ``variant``).
 
     ``control_limits`` = (a_min [m/s²], a_max [m/s²], steer_max [rad]): the physical range that
-    the backend must pass through unchanged.
+    the backend must pass through unchanged. ``settings``: the backend's own keyword arguments
+    (SUMO: ``config=SumoConfig(...)``; highway-env: ``vectorised_road``, ``stock_reversing``); one
+    it does not take is a ``TypeError`` naming it.
     """
-    return simulator_info(name).build(scenario, control_limits, variant)
+    return simulator_info(name).build(scenario, control_limits, variant, **settings)
