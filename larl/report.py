@@ -57,6 +57,7 @@ from larl.metrics import METRICS_VERSION, REVERSAL_WINDOW, summarise_tracks  # n
 from larl.protocols import get_protocol  # noqa: E402
 from larl.readme import splice  # noqa: E402
 from larl.safety_suite import SAFETY_DIR  # noqa: E402
+from larl.site import build_site, site_size  # noqa: E402
 from larl.stats import mcnemar_exact, paired_difference  # noqa: E402
 from larl.tables import markdown_table  # noqa: E402
 from larl.taxonomy import CLASSES  # noqa: E402
@@ -502,6 +503,11 @@ def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, s
                              f"Failure taxonomy: failed tracks by class ({sim}; `larl.taxonomy`)", out) + [""]
         for path in figures(a, t, sim, out):
             lines += [f"![{path.stem}](eval/results/report/{path.name})", ""]
+    (out / "report.md").write_text("\n".join(lines) + "\n")
+    site = build_site(out, runs, shortened=shortened)
+    where = site.relative_to(out.parent.parent.parent) if readme else site  # eval/results/report/site
+    lines += [f"Static site (tables, track viewer, failure gallery): `{where}/index.html` "
+              f"({site_size(site) / 1e6:.1f} MB)."]
     (out / "report.md").write_text("\n".join(lines) + "\n")
     splice(readme, "report", "\n".join(lines))
     splice(readme, "methods", "\n".join(markdown_table(methods_table())))
