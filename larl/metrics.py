@@ -46,7 +46,7 @@ METRICS_VERSION = 2  # bump when the metrics change meaning: the report refuses 
 STEP_FIELDS = ("time", "x", "y", "speed", "vx", "heading", "lane", "target_lane", "action", "acceleration",
                "steering", "jerk", "leader_gap", "ttc", "slack_lon", "slack_lat", "solve_time", "decision_time",
                "collision", "unsolvable", "offroad", "changing", "aborted_change", "planner_aborted",
-               "min_other_speed", "neighbours", "collision_with")
+               "min_other_speed", "neighbours", "collision_with", "plan")
 FLAG_FIELDS = ("collision", "unsolvable", "offroad", "changing", "aborted_change", "planner_aborted")
 
 
@@ -61,7 +61,17 @@ def step_record(info: dict, decision_time: float, solve_time: float) -> dict:
     record["min_other_speed"] = None if record["min_other_speed"] is None else round(record["min_other_speed"], 3)
     for key in ("lane", "target_lane", "action"):
         record[key] = int(record[key])
+    record["plan"] = plan_offsets(info.get("plan"), info["x"], info["y"])
     return {key: record[key] for key in STEP_FIELDS}
+
+
+def plan_offsets(plan, x: float, y: float) -> list[list[float]] | None:
+    """The planner's predicted ego centres (steps 1..N of its (N+1, 4) trajectory) relative to the ego
+    after the step, [dx, dy] in metres to 0.1 / 0.01 m (compact; the results site draws them); None
+    without a planner (meta-actions)."""
+    if plan is None:
+        return None
+    return [[round(float(px) - x, 1), round(float(py) - y, 2)] for px, py in np.asarray(plan)[1:, :2]]
 
 
 def ttc_score(steps: list[dict]) -> float:

@@ -84,7 +84,8 @@ def track_payload(track: dict, config: dict, key: str, method: str) -> dict:
             "speed": _round(steps["speed"]), "acceleration": _round(steps["acceleration"], 2),
             "slack_lon": _round(steps.get("slack_lon") or [0.0] * len(xs), 3),
             "slack_lat": _round(steps.get("slack_lat") or [0.0] * len(xs), 3),
-            "target_lane": steps["target_lane"], "action": steps["action"], "neighbours": neighbours}
+            "target_lane": steps["target_lane"], "action": steps["action"], "neighbours": neighbours,
+            "plan": steps.get("plan")}  # the MPC's predicted centres per step (runs logged before it: None)
 
 
 def _runs(runs: Path, shortened: bool = False) -> list[tuple[Path, dict, str]]:
@@ -240,8 +241,9 @@ def write_pages(report: Path, out: Path) -> None:
     <figcaption id="other-method-caption"></figcaption></figure>
 </div>
 <div id="plots"></div>
-<p class="note">Ego blue (its lane-change target lane shaded), logged neighbours grey, the collision partner red.
-Neighbours are drawn 5 m long (step logs give their bumper gaps); the MPC plan is not in the step logs.</p>
+<p class="note">Ego blue (its lane-change target lane shaded, the MPC's plan over its horizon cyan, where the run
+logged it), logged neighbours grey, the collision partner red. Neighbours are drawn 5 m long (step logs give their
+bumper gaps).</p>
 """
     (out / "viewer.html").write_text(_page("Track viewer", viewer,
                                            ("assets/uPlot.iife.min.js", "data/catalogue.js", "assets/viewer.js")))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from larl.metrics import STEP_FIELDS, TTC_CAP, step_record, track_metrics
@@ -15,7 +16,7 @@ def step(k: int, **overrides) -> dict:
     record.update(time=DT * (k + 1), x=100.0 + 5.0 * (k + 1), y=4.0, speed=25.0, vx=25.0, lane=1, target_lane=1,
                   action=1, ttc=None, leader_gap=None, collision=False, unsolvable=False, offroad=False,
                   changing=False, aborted_change=False, planner_aborted=False, min_other_speed=20.0,
-                  neighbours={}, collision_with=None, decision_time=0.01)
+                  neighbours={}, collision_with=None, plan=None, decision_time=0.01)
     record.update(overrides)
     return record
 
@@ -66,10 +67,14 @@ def test_jerk_and_acceleration_from_the_commanded_accelerations():
 
 
 def test_step_record_from_env_info():
-    info = {key: 0.0 for key in STEP_FIELDS} | {"ttc": float("inf"), "leader_gap": 12.0, "lane": 2, "collision": 0}
+    plan = np.array([[95.0, 4.0, 25.0, 0.0], [100.0, 4.0, 25.0, 0.0], [105.04, 3.5, 25.0, -0.1]])  # (N+1, 4)
+    info = {key: 0.0 for key in STEP_FIELDS} | {"ttc": float("inf"), "leader_gap": 12.0, "lane": 2, "collision": 0,
+                                                "x": 100.0, "y": 4.0, "plan": plan}
     record = step_record(info, decision_time=0.03, solve_time=0.001)
     assert record["ttc"] is None and record["leader_gap"] == 12.0 and record["lane"] == 2
     assert record["collision"] is False and record["decision_time"] == 0.03 and list(record) == list(STEP_FIELDS)
+    assert record["plan"] == [[0.0, 0.0], [5.0, -0.5]]  # steps 1..N relative to the ego after the step
+    assert step_record(info | {"plan": None}, 0.03, 0.001)["plan"] is None  # meta-actions: no planner
 
 
 def test_offroad_fails_a_track_unless_allowed_and_reversing_is_flagged():

@@ -71,6 +71,16 @@ window.LARL = window.LARL || {};
       const p = track.partner, f = track.failure_step;
       body(ctx, toX, toY, track.x[f] + p.dx, track.y[f] + p.dy, p.length, p.width, p.heading, "#d62728");
     }
+    const plan = track.plan && track.plan[k];
+    if (plan) {  // the MPC's predicted ego centres over its horizon
+      ctx.strokeStyle = "#00e5ff";
+      ctx.lineWidth = 2;
+      ctx.beginPath();
+      ctx.moveTo(toX(track.x[k]), toY(track.y[k]));
+      plan.forEach(([dx, dy]) => ctx.lineTo(toX(track.x[k] + dx), toY(track.y[k] + dy)));
+      ctx.stroke();
+      ctx.lineWidth = 1;
+    }
     body(ctx, toX, toY, track.x[k], track.y[k], 5.0, 2.0, track.heading[k], failed ? "#ff7f0e" : "#4285f4");
     ctx.fillStyle = "#fff";
     ctx.font = "12px system-ui, sans-serif";
