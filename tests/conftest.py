@@ -10,6 +10,8 @@ import pytest
 import torch
 
 from larl.env import LARLEnv
+from larl.metrics import STEP_FIELDS
+from larl.policy.int4 import GROUP as Q4_GROUP
 from larl.state import TrafficState, VehicleState
 
 if os.environ.get("PYTEST_XDIST_WORKER"):
@@ -56,3 +58,28 @@ def empty_env():
     env.reset(seed=0)
     yield env
     env.close()
+
+
+# hand-made step logs (test_metrics, test_taxonomy)
+DT = 0.2
+
+
+def step(k: int, **overrides) -> dict:
+    """Step k of a plain track: 25 m/s in lane 1, no leader, nothing happening."""
+    record = {key: 0.0 for key in STEP_FIELDS}
+    record.update(time=DT * (k + 1), x=100.0 + 5.0 * (k + 1), y=4.0, speed=25.0, vx=25.0, lane=1, target_lane=1,
+                  action=1, ttc=None, leader_gap=None, collision=False, unsolvable=False, offroad=False,
+                  changing=False, aborted_change=False, planner_aborted=False, min_other_speed=20.0,
+                  neighbours={}, collision_with=None, plan=None, decision_time=0.01)
+    record.update(overrides)
+    return record
+
+
+# the Q4_1 grid (test_int4, test_compiled)
+def on_grid(weight: torch.Tensor, group: int = Q4_GROUP) -> torch.Tensor:
+    """``weight`` rounded as Q4_1 does: per group of inputs, 16 levels from its minimum to its maximum."""
+    n, k = weight.shape
+    blocks = weight.reshape(n, k // group, group)
+    low, high = blocks.amin(-1, keepdim=True), blocks.amax(-1, keepdim=True)
+    scale = (high - low) / 15
+    return (torch.round((blocks - low) / scale) * scale + low).reshape(n, k)

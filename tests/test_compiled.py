@@ -11,7 +11,7 @@ import torch
 
 from larl.policy.backbone import Backbone
 from larl.policy.weights import DecoderShape
-from tests.test_int4 import on_grid
+from tests.conftest import on_grid
 
 SHAPE = DecoderShape(hidden_size=64, n_layers=3, n_heads=4, n_kv_heads=2, head_dim=16, rms_norm_eps=1e-5,
                      rope_theta=10000.0)

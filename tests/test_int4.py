@@ -8,15 +8,7 @@ import torch
 from larl.policy.int4 import GROUP, grid_codes, int4_linear, pack_int4
 from larl.policy.llama import MATRICES, fused
 from larl.policy.weights import load_weights, model_dir
-
-
-def on_grid(weight: torch.Tensor, group: int = GROUP) -> torch.Tensor:
-    """``weight`` rounded as Q4_1 does: per group of inputs, 16 levels from its minimum to its maximum."""
-    n, k = weight.shape
-    blocks = weight.reshape(n, k // group, group)
-    low, high = blocks.amin(-1, keepdim=True), blocks.amax(-1, keepdim=True)
-    scale = (high - low) / 15
-    return (torch.round((blocks - low) / scale) * scale + low).reshape(n, k)
+from tests.conftest import on_grid
 
 
 def test_grid_codes_recover_a_4_bit_matrix_and_reject_others():

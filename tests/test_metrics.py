@@ -6,19 +6,7 @@ import numpy as np
 import pytest
 
 from larl.metrics import STEP_FIELDS, TTC_CAP, step_record, track_metrics
-
-DT = 0.2
-
-
-def step(k: int, **overrides) -> dict:
-    """Step k of a plain track: 25 m/s in lane 1, no leader, nothing happening."""
-    record = {key: 0.0 for key in STEP_FIELDS}
-    record.update(time=DT * (k + 1), x=100.0 + 5.0 * (k + 1), y=4.0, speed=25.0, vx=25.0, lane=1, target_lane=1,
-                  action=1, ttc=None, leader_gap=None, collision=False, unsolvable=False, offroad=False,
-                  changing=False, aborted_change=False, planner_aborted=False, min_other_speed=20.0,
-                  neighbours={}, collision_with=None, plan=None, decision_time=0.01)
-    record.update(overrides)
-    return record
+from tests.conftest import DT, step
 
 
 def metrics(steps, duration_steps=None, start_lane=1):

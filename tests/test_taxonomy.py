@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from larl.taxonomy import CLASSES, classify
-from tests.test_metrics import DT, step
+from tests.conftest import DT, step
 
 
 def contact(dx: float, dy: float, vy: float = 0.0, length: float = 5.0) -> dict:
