@@ -305,12 +305,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--report", type=Path, default=RESULTS / "report")
     parser.add_argument("--runs", type=Path, default=RUNS)
     parser.add_argument("--screenshots", action="store_true",
-                        help=f"also take the README's screenshots of the built site (into {SCREENSHOTS})")
+                        help=f"only take the README's screenshots of the site `make report` built (into {SCREENSHOTS})")
     args = parser.parse_args(argv)
+    if args.screenshots:
+        if not (SITE / "index.html").is_file():
+            raise SystemExit(f"no site at {SITE}: run `make report` first")
+        print("\n".join(str(p) for p in screenshots(SITE)))
+        return
     out = build_site(args.report, args.runs)
     print(f"{out}: {site_size(out) / 1e6:.1f} MB")
-    if args.screenshots:
-        print("\n".join(str(p) for p in screenshots(out)))
 
 
 if __name__ == "__main__":
