@@ -54,6 +54,7 @@ from larl.benchmarks.common import README  # noqa: E402
 from larl.deciders import REGISTRY, decider_label  # noqa: E402
 from larl.evaluate import RUNS, read_run  # noqa: E402
 from larl.metrics import METRICS_VERSION, REVERSAL_WINDOW, summarise_tracks  # noqa: E402
+from larl.paths import ROOT  # noqa: E402
 from larl.protocols import get_protocol  # noqa: E402
 from larl.readme import splice  # noqa: E402
 from larl.safety_suite import SAFETY_DIR  # noqa: E402
@@ -423,19 +424,10 @@ def taxonomy_table(tracks: pd.DataFrame, scenarios: list[str], dt: float = 0.2) 
     return pd.DataFrame(rows)
 
 
-def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, shortened: bool = False) -> list[str]:
-    """Write every table and figure the runs allow; returns the report as Markdown lines."""
-    every_traffic = load_tracks(runs, shortened)
-    if every_traffic.empty:
-        raise SystemExit(f"no evaluation runs under {runs}; run `make eval-sumo` / `make eval-cross` first")
-    every_seed = every_traffic[every_traffic["traffic"] == DEFAULT_TRAFFIC]  # the paper's tables: default traffic
-    tracks = every_seed[every_seed["training_seed"] == 0]  # the tables: training seed 0 (the shipped checkpoints)
-    agg = aggregate(tracks)
-    out.mkdir(parents=True, exist_ok=True)
-    for stale in [f for suffix in (".md", ".csv", ".tex", ".png") for f in out.glob(f"*{suffix}")]:
-        stale.unlink()  # a table the current runs no longer allow must not survive from older runs
-    lines = ["Command: `make report` (`python -m larl.report`), from the runs in `eval/results/runs/` "
-             "(each made by the `python -m larl.evaluate` command in its `summary.md`).", ""]
+def _shared_sections(every_traffic: pd.DataFrame, every_seed: pd.DataFrame, tracks: pd.DataFrame, runs: Path,
+                     out: Path) -> list[str]:
+    """The tables across simulators: training seeds, cross-simulator, safety suite, before/after, robustness."""
+    lines = []
     seeds = seeds_table(every_seed)
     if not seeds.empty:
         lines += write_table("training_seeds", seeds, "Across training seeds (the other tables: seed 0)", out) + [""]
@@ -451,7 +443,7 @@ def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, s
     if not changes.empty:
         lines += write_table("before_after", changes, "Before and after the safety layer (paired over the same "
                              "seeds; before = metrics version 1, `python -m larl.before_after`)", out) + [""]
-    three, hard = list(DENSITY_LABELS), list(SETTING_LABELS)
+    hard = list(SETTING_LABELS)
     seed0 = every_traffic[every_traffic["training_seed"] == 0]
     robustness = robustness_table(seed0, hard)
     if not robustness.empty:
@@ -462,50 +454,80 @@ def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, s
                              "simulators: S.R. per traffic variant over the tracks run in both", out) + [""]
         figure = robustness_figure(seed0, hard, out)
         lines += [f"![{figure.stem}](eval/results/report/{figure.name})", ""]
+    return lines
+
+
+def intention_table(low: pd.DataFrame) -> pd.DataFrame:
+    """Table IV layout from the low-density aggregate rows."""
+    return pd.DataFrame([{"Method": r.method, "Left L.C.": _round_mean(r.left_lc),
+                          "Right L.C.": _round_mean(r.right_lc), "Max. L.C.": r.max_lc,
+                          f"Reversed ≤ {REVERSAL_WINDOW:g} s [% of L.C.]": f"{100 * r.reversed_share:.0f}",
+                          "Lane keep [% of decisions]": f"{100 * r.keep_share:.0f}"} for r in low.itertuples()])
+
+
+def efficiency_table(hard_rows: pd.DataFrame) -> pd.DataFrame:
+    """Table V layout: the challenging settings' rows and the paper's quoted DiLu / ADRD ones."""
+    rows = [{"Setting": SETTING_LABELS[r.scenario], "Method": r.method,
+             "Avg. Dri. Time [s]": f"{r.avg_driving_time:.2f}", "Ctr. Eff. [s/decision]": f"{r.control_efficiency:.4f}"}
+            for r in hard_rows.itertuples()]
+    rows += [{"Setting": SETTING_LABELS[s], "Method": f"{m}, quoted, not reproduced",
+              "Avg. Dri. Time [s]": f"{d:.2f}", "Ctr. Eff. [s/decision]": "< 1e-6" if e < 1e-5 else f"{e:.2f}"}
+             for (m, s), (d, e) in QUOTED_EFFICIENCY.items()]
+    return pd.DataFrame(rows).sort_values(["Setting", "Method"], kind="stable")
+
+
+def _simulator_sections(sim: str, agg: pd.DataFrame, tracks: pd.DataFrame, out: Path) -> list[str]:
+    """One simulator's Tables II-V layouts, paired comparisons, taxonomy and figures."""
+    three, hard = list(DENSITY_LABELS), list(SETTING_LABELS)
+    a, t = agg[agg["sim"] == sim], tracks[tracks["sim"] == sim]
+    lines = []
+    table2 = metric_rows(a, three, DENSITY_LABELS, "Density")
+    if not table2.empty:
+        lines += write_table(f"table2_{sim}", table2, f"Table II layout, three-lane scenarios ({sim})", out) + [""]
+    ablation = metric_rows(a[a["method"].str.startswith("LA-RL")], hard, SETTING_LABELS, "Setting")
+    if not ablation.empty:
+        lines += write_table(f"table3_ablation_{sim}", ablation, f"Table III layout, ablations ({sim})", out)
+        if not a["method"].str.contains("simple reward").any():
+            lines += ["", "LA-RL simple reward needs a checkpoint trained with `--reward simple`; rows appear "
+                      "once such a run is evaluated."]
+        lines += [""]
+    low = a[a["scenario"] == "lane-3-density-1.0"]
+    if not low.empty:
+        lines += write_table(f"table4_lane_change_{sim}", intention_table(low),
+                             f"Table IV layout, lane-change intention, low density ({sim})", out) + [""]
+    lines += write_table(f"table5_control_efficiency_{sim}", efficiency_table(a[a["scenario"].isin(hard)]),
+                         f"Table V layout, control efficiency ({sim})", out) + [""]
+    paired = paired_table(tracks, sim, three + hard)
+    if not paired.empty:
+        lines += write_table(f"paired_{sim}", paired, f"Paired comparisons on the same seeds ({sim}): exact "
+                             "McNemar test on success, mean progress difference with a 95% bootstrap interval",
+                             out) + [""]
+    lines += write_table(f"taxonomy_{sim}", taxonomy_table(t, three + hard),
+                         f"Failure taxonomy: failed tracks by class ({sim}; `larl.taxonomy`)", out) + [""]
+    for path in figures(a, t, sim, out):
+        lines += [f"![{path.stem}](eval/results/report/{path.name})", ""]
+    return lines
+
+
+def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, shortened: bool = False) -> list[str]:
+    """Write every table and figure the runs allow, and the site; returns the report as Markdown lines."""
+    every_traffic = load_tracks(runs, shortened)
+    if every_traffic.empty:
+        raise SystemExit(f"no evaluation runs under {runs}; run `make eval-sumo` / `make eval-cross` first")
+    every_seed = every_traffic[every_traffic["traffic"] == DEFAULT_TRAFFIC]  # the paper's tables: default traffic
+    tracks = every_seed[every_seed["training_seed"] == 0]  # the tables: training seed 0 (the shipped checkpoints)
+    agg = aggregate(tracks)
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in [f for suffix in (".md", ".csv", ".tex", ".png") for f in out.glob(f"*{suffix}")]:
+        stale.unlink()  # a table the current runs no longer allow must not survive from older runs
+    lines = ["Command: `make report` (`python -m larl.report`), from the runs in `eval/results/runs/` "
+             "(each made by the `python -m larl.evaluate` command in its `summary.md`).", ""]
+    lines += _shared_sections(every_traffic, every_seed, tracks, runs, out)
     for sim in dict.fromkeys(agg["sim"]):
-        a, t = agg[agg["sim"] == sim], tracks[tracks["sim"] == sim]
-        table2 = metric_rows(a, three, DENSITY_LABELS, "Density")
-        if not table2.empty:
-            lines += write_table(f"table2_{sim}", table2, f"Table II layout, three-lane scenarios ({sim})", out) + [""]
-        ablation = metric_rows(a[a["method"].str.startswith("LA-RL")], hard, SETTING_LABELS, "Setting")
-        if not ablation.empty:
-            lines += write_table(f"table3_ablation_{sim}", ablation, f"Table III layout, ablations ({sim})", out)
-            if not a["method"].str.contains("simple reward").any():
-                lines += ["", "LA-RL simple reward needs a checkpoint trained with `--reward simple`; rows appear "
-                          "once such a run is evaluated."]
-            lines += [""]
-        low = a[a["scenario"] == "lane-3-density-1.0"]
-        if not low.empty:
-            intention = pd.DataFrame([{"Method": r.method, "Left L.C.": _round_mean(r.left_lc),
-                                       "Right L.C.": _round_mean(r.right_lc), "Max. L.C.": r.max_lc,
-                                       f"Reversed ≤ {REVERSAL_WINDOW:g} s [% of L.C.]": f"{100 * r.reversed_share:.0f}",
-                                       "Lane keep [% of decisions]": f"{100 * r.keep_share:.0f}"}
-                                      for r in low.itertuples()])
-            lines += write_table(f"table4_lane_change_{sim}", intention,
-                                 f"Table IV layout, lane-change intention, low density ({sim})", out) + [""]
-        efficiency = [{"Setting": SETTING_LABELS[r.scenario], "Method": r.method,
-                       "Avg. Dri. Time [s]": f"{r.avg_driving_time:.2f}",
-                       "Ctr. Eff. [s/decision]": f"{r.control_efficiency:.4f}"}
-                      for r in a[a["scenario"].isin(hard)].itertuples()]
-        efficiency += [{"Setting": SETTING_LABELS[s], "Method": f"{m}, quoted, not reproduced",
-                        "Avg. Dri. Time [s]": f"{d:.2f}",
-                        "Ctr. Eff. [s/decision]": "< 1e-6" if e < 1e-5 else f"{e:.2f}"}
-                       for (m, s), (d, e) in QUOTED_EFFICIENCY.items()]
-        table5 = pd.DataFrame(efficiency).sort_values(["Setting", "Method"], kind="stable")
-        lines += write_table(f"table5_control_efficiency_{sim}", table5,
-                             f"Table V layout, control efficiency ({sim})", out) + [""]
-        paired = paired_table(tracks, sim, three + hard)
-        if not paired.empty:
-            lines += write_table(f"paired_{sim}", paired, f"Paired comparisons on the same seeds ({sim}): exact "
-                                 "McNemar test on success, mean progress difference with a 95% bootstrap interval",
-                                 out) + [""]
-        lines += write_table(f"taxonomy_{sim}", taxonomy_table(t, three + hard),
-                             f"Failure taxonomy: failed tracks by class ({sim}; `larl.taxonomy`)", out) + [""]
-        for path in figures(a, t, sim, out):
-            lines += [f"![{path.stem}](eval/results/report/{path.name})", ""]
-    (out / "report.md").write_text("\n".join(lines) + "\n")
+        lines += _simulator_sections(sim, agg, tracks, out)
+    (out / "report.md").write_text("\n".join(lines) + "\n")  # the site reads it
     site = build_site(out, runs, shortened=shortened)
-    where = site.relative_to(out.parent.parent.parent) if readme else site  # eval/results/report/site
+    where = site.relative_to(ROOT) if site.is_relative_to(ROOT) else site
     lines += [f"Static site (tables, track viewer, failure gallery): `{where}/index.html` "
               f"({site_size(site) / 1e6:.1f} MB)."]
     (out / "report.md").write_text("\n".join(lines) + "\n")
