@@ -138,7 +138,7 @@ def write_data(runs: Path, out: Path, shortened: bool = False) -> list[dict]:
         catalogue.append({k: payload[k] for k in ("key", "sim", "method", "scenario", "index", "seed", "success",
                                                    "failure_class", "failure_step")}
                          | {"failure_time": None if failure is None else payload["time"][failure],
-                            "file": f"data/tracks/{key}.js"})
+                            "plan": payload["plan"] is not None, "file": f"data/tracks/{key}.js"})
     (out / "data" / "catalogue.js").write_text(f"LARL.catalogue = {json.dumps(catalogue, indent=0)};\n")
     return catalogue
 
@@ -272,7 +272,7 @@ def site_size(out: Path) -> int:
 
 
 def screenshots(site: Path = SITE, out: Path = SCREENSHOTS) -> list[Path]:
-    """``viewer.png`` (the catalogue's latest failure, a second before it, beside another method) and
+    """``viewer.png`` (a track with the MPC plan in its log, else the latest failure; beside another method) and
     ``gallery.png`` of the built ``site``, taken in headless Chromium (Debian's ``chromium``)."""
     from playwright.sync_api import sync_playwright
 
@@ -280,7 +280,11 @@ def screenshots(site: Path = SITE, out: Path = SCREENSHOTS) -> list[Path]:
     if browser_path is None:
         raise SystemExit("no Chromium: install it with `apt-get install -y chromium` (`make setup` does)")
     catalogue = json.loads((site / "data" / "catalogue.js").read_text().split("=", 1)[1].rstrip().rstrip(";"))
-    failed = max((e for e in catalogue if not e["success"]), key=lambda e: e["failure_step"], default=catalogue[0])
+    # a track whose log holds the MPC plan (a failed one first), else the latest failure
+    planned = [e for e in catalogue if e["plan"]]
+    failed = (min(planned, key=lambda e: (not e["method"].startswith("LA-RL"), e["success"])) if planned else
+              max((e for e in catalogue if not e["success"]), key=lambda e: e["failure_step"], default=catalogue[0]))
+    frame = max(0, failed["failure_step"] - 5) if failed["failure_step"] is not None else 40  # 1 s before, or 8 s in
     out.mkdir(parents=True, exist_ok=True)
     with sync_playwright() as playwright:
         browser = playwright.chromium.launch(executable_path=browser_path, args=["--no-sandbox"])
@@ -290,7 +294,7 @@ def screenshots(site: Path = SITE, out: Path = SCREENSHOTS) -> list[Path]:
         if page.locator("#pick-other-method option").count() > 1:  # another method on the same seed beside it
             page.select_option("#pick-other-method", index=1)
             page.wait_for_function("!document.getElementById('other-method-caption').textContent.includes('none')")
-        page.fill("#time", str(max(0, (failed["failure_step"] or 0) - 5)))
+        page.fill("#time", str(frame))
         page.dispatch_event("#time", "input")
         page.screenshot(path=out / "viewer.png")
         page.goto((site / "gallery.html").as_uri())
