@@ -36,8 +36,8 @@ from larl.paths import RESULTS
 ASSETS = Path(__file__).resolve().parent / "site_assets"
 SITE = RESULTS / "report" / "site"
 SCREENSHOTS = RESULTS / "report" / "screenshots"  # the README's pictures (python -m larl.site --screenshots)
-FIRST_TRACKS = 2  # per run and scenario, besides its failures
-MAX_FAILED = 6  # failed tracks carried per run and scenario
+FIRST_TRACKS = 1  # per run and scenario, besides its failures
+MAX_FAILED = 3  # failed tracks carried per run and scenario
 NEIGHBOUR_SLOTS = ("ego.lead", "ego.follow", "target.lead", "target.follow", "left.lead", "left.follow",
                    "right.lead", "right.follow")
 VEHICLE_LENGTH_DRAWN = 5.0  # [m] step logs give a neighbour's bumper gap, not its length: drawn as a car
@@ -54,7 +54,7 @@ def _round(values, digits: int = 1) -> list:
 
 def track_payload(track: dict, config: dict, key: str, method: str) -> dict:
     """What the viewer draws of one track: the ego's pose and controls per step, the logged neighbours
-    (id, position along the road, lateral position, speed) and the failure."""
+    (id, centre along the road, lateral position) and the failure."""
     steps, metrics = track["steps"], track["metrics"]
     scenario = get_scenario(track["scenario"])
     lane_width = ((config.get("traffic_variant") or {}).get("road") or {}).get("lane_width") or LANE_WIDTH
@@ -65,10 +65,10 @@ def track_payload(track: dict, config: dict, key: str, method: str) -> dict:
         for slot in NEIGHBOUR_SLOTS:
             if slot not in (row or {}):
                 continue
-            vid, gap, vx, dy = row[slot]
+            vid, gap, _, dy = row[slot]
             ahead = slot.endswith("lead")
             centre = xs[k] + (1 if ahead else -1) * (gap + VEHICLE_LENGTH_DRAWN)  # bumper gap → centre, 5-m bodies
-            seen.setdefault(vid, [vid, round(centre, 1), round(ys[k] + dy, 2), round(vx, 1)])
+            seen.setdefault(vid, [vid, round(centre, 1), round(ys[k] + dy, 1)])
         neighbours.append(list(seen.values()))
     failure = metrics.get("failure_step")
     partner = None  # the collision partner's logged geometry (relative to the ego) at the failure step
@@ -85,7 +85,8 @@ def track_payload(track: dict, config: dict, key: str, method: str) -> dict:
             "slack_lon": _round(steps.get("slack_lon") or [0.0] * len(xs), 3),
             "slack_lat": _round(steps.get("slack_lat") or [0.0] * len(xs), 3),
             "target_lane": steps["target_lane"], "action": steps["action"], "neighbours": neighbours,
-            "plan": steps.get("plan")}  # the MPC's predicted centres per step (runs logged before it: None)
+            # the MPC's predicted centres per step, every other one of the horizon (runs logged before it: None)
+            "plan": None if not steps.get("plan") else [p and p[1::2] for p in steps["plan"]]}
 
 
 def _runs(runs: Path, shortened: bool = False) -> list[tuple[Path, dict, str]]:

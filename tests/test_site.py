@@ -87,7 +87,7 @@ def test_the_viewer_replays_a_failed_track_beside_the_other_simulator(site, brow
     assert float(marker.get_attribute("data-time")) == pytest.approx(
         track["steps"]["time"][track["metrics"]["failure_step"]])
     assert marker.is_visible() and track["metrics"]["failure_class"] in marker.text_content()
-    assert page.evaluate(f"LARL.load('{key}').then(t => t.plan[0].length)") == 10  # the MPC's horizon, drawn
+    assert page.evaluate(f"LARL.load('{key}').then(t => t.plan[0].length)") == 5  # every other point of the horizon
     for _ in range(3):
         page.click("#step")
     assert page.locator("#clock").get_attribute("data-frame") == "3"

@@ -10,20 +10,36 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-1.0-000.js"
 },
 {
-"key": "highway-Lane_keep_MPC-lane-3-density-1.0-001",
+"key": "highway-Lane_keep_MPC-lane-3-density-1.0-007",
 "sim": "highway",
 "method": "Lane keep + MPC",
 "scenario": "lane-3-density-1.0",
-"index": 1,
-"seed": 100001,
+"index": 7,
+"seed": 100007,
 "success": true,
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
-"file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-1.0-001.js"
+"plan": false,
+"file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-1.0-007.js"
+},
+{
+"key": "highway-Lane_keep_MPC-lane-3-density-1.0-008",
+"sim": "highway",
+"method": "Lane keep + MPC",
+"scenario": "lane-3-density-1.0",
+"index": 8,
+"seed": 100008,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-1.0-008.js"
 },
 {
 "key": "highway-Lane_keep_MPC-lane-3-density-2.0-000",
@@ -36,6 +52,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-2.0-000.js"
 },
 {
@@ -49,7 +66,22 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-2.0-001.js"
+},
+{
+"key": "highway-Lane_keep_MPC-lane-3-density-2.0-002",
+"sim": "highway",
+"method": "Lane keep + MPC",
+"scenario": "lane-3-density-2.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-2.0-002.js"
 },
 {
 "key": "highway-Lane_keep_MPC-lane-3-density-2.0-011",
@@ -62,6 +94,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-2.0-011.js"
 },
 {
@@ -75,6 +108,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-2.0-056.js"
 },
 {
@@ -88,6 +122,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-2.0-095.js"
 },
 {
@@ -101,6 +136,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-3.0-000.js"
 },
 {
@@ -114,7 +150,22 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-3.0-001.js"
+},
+{
+"key": "highway-Lane_keep_MPC-lane-3-density-3.0-002",
+"sim": "highway",
+"method": "Lane keep + MPC",
+"scenario": "lane-3-density-3.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-3.0-002.js"
 },
 {
 "key": "highway-Lane_keep_MPC-lane-3-density-3.0-007",
@@ -127,6 +178,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-3.0-007.js"
 },
 {
@@ -140,20 +192,8 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-3.0-008.js"
-},
-{
-"key": "highway-Lane_keep_MPC-lane-3-density-3.0-010",
-"sim": "highway",
-"method": "Lane keep + MPC",
-"scenario": "lane-3-density-3.0",
-"index": 10,
-"seed": 100010,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-3.0-010.js"
 },
 {
 "key": "highway-Lane_keep_MPC-lane-3-density-3.0-011",
@@ -166,20 +206,8 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 2,
 "failure_time": 0.6,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-3.0-011.js"
-},
-{
-"key": "highway-Lane_keep_MPC-lane-3-density-3.0-015",
-"sim": "highway",
-"method": "Lane keep + MPC",
-"scenario": "lane-3-density-3.0",
-"index": 15,
-"seed": 100015,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-3.0-015.js"
 },
 {
 "key": "highway-Lane_keep_MPC-lane-3-density-3.0-056",
@@ -192,6 +220,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 4,
 "failure_time": 1.0,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-3.0-056.js"
 },
 {
@@ -205,6 +234,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 4,
 "failure_time": 1.0,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-3.0-063.js"
 },
 {
@@ -218,6 +248,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 6,
 "failure_time": 1.4,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-3.0-064.js"
 },
 {
@@ -231,6 +262,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-4-density-2.0-000.js"
 },
 {
@@ -244,7 +276,22 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-4-density-2.0-001.js"
+},
+{
+"key": "highway-Lane_keep_MPC-lane-4-density-2.0-004",
+"sim": "highway",
+"method": "Lane keep + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Lane_keep_MPC-lane-4-density-2.0-004.js"
 },
 {
 "key": "highway-Lane_keep_MPC-lane-4-density-2.0-010",
@@ -257,6 +304,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-4-density-2.0-010.js"
 },
 {
@@ -270,6 +318,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-4-density-2.0-014.js"
 },
 {
@@ -283,6 +332,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-4-density-2.0-026.js"
 },
 {
@@ -296,6 +346,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-4-density-2.0-027.js"
 },
 {
@@ -309,20 +360,36 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-2.5-000.js"
 },
 {
-"key": "highway-Lane_keep_MPC-lane-5-density-2.5-001",
+"key": "highway-Lane_keep_MPC-lane-5-density-2.5-003",
 "sim": "highway",
 "method": "Lane keep + MPC",
 "scenario": "lane-5-density-2.5",
-"index": 1,
-"seed": 100001,
+"index": 3,
+"seed": 100003,
 "success": true,
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
-"file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-2.5-001.js"
+"plan": false,
+"file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-2.5-003.js"
+},
+{
+"key": "highway-Lane_keep_MPC-lane-5-density-2.5-004",
+"sim": "highway",
+"method": "Lane keep + MPC",
+"scenario": "lane-5-density-2.5",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-2.5-004.js"
 },
 {
 "key": "highway-Lane_keep_MPC-lane-5-density-2.5-008",
@@ -335,6 +402,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 4,
 "failure_time": 1.0,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-2.5-008.js"
 },
 {
@@ -348,6 +416,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-2.5-009.js"
 },
 {
@@ -361,6 +430,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-2.5-010.js"
 },
 {
@@ -374,33 +444,8 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 3,
 "failure_time": 0.8,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-2.5-015.js"
-},
-{
-"key": "highway-Lane_keep_MPC-lane-5-density-2.5-020",
-"sim": "highway",
-"method": "Lane keep + MPC",
-"scenario": "lane-5-density-2.5",
-"index": 20,
-"seed": 100020,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-2.5-020.js"
-},
-{
-"key": "highway-Lane_keep_MPC-lane-5-density-2.5-034",
-"sim": "highway",
-"method": "Lane keep + MPC",
-"scenario": "lane-5-density-2.5",
-"index": 34,
-"seed": 100034,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-2.5-034.js"
 },
 {
 "key": "highway-Lane_keep_MPC-lane-5-density-3.0-000",
@@ -413,20 +458,36 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-3.0-000.js"
 },
 {
-"key": "highway-Lane_keep_MPC-lane-5-density-3.0-001",
+"key": "highway-Lane_keep_MPC-lane-5-density-3.0-003",
 "sim": "highway",
 "method": "Lane keep + MPC",
 "scenario": "lane-5-density-3.0",
-"index": 1,
-"seed": 100001,
+"index": 3,
+"seed": 100003,
 "success": true,
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
-"file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-3.0-001.js"
+"plan": false,
+"file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-3.0-003.js"
+},
+{
+"key": "highway-Lane_keep_MPC-lane-5-density-3.0-004",
+"sim": "highway",
+"method": "Lane keep + MPC",
+"scenario": "lane-5-density-3.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-3.0-004.js"
 },
 {
 "key": "highway-Lane_keep_MPC-lane-5-density-3.0-007",
@@ -439,6 +500,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 0,
 "failure_time": 0.2,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-3.0-007.js"
 },
 {
@@ -452,6 +514,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 1,
 "failure_time": 0.4,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-3.0-008.js"
 },
 {
@@ -465,72 +528,8 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 0,
 "failure_time": 0.2,
+"plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-3.0-009.js"
-},
-{
-"key": "highway-Lane_keep_MPC-lane-5-density-3.0-010",
-"sim": "highway",
-"method": "Lane keep + MPC",
-"scenario": "lane-5-density-3.0",
-"index": 10,
-"seed": 100010,
-"success": false,
-"failure_class": "spawn conflict",
-"failure_step": 5,
-"failure_time": 1.2,
-"file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-3.0-010.js"
-},
-{
-"key": "highway-Lane_keep_MPC-lane-5-density-3.0-012",
-"sim": "highway",
-"method": "Lane keep + MPC",
-"scenario": "lane-5-density-3.0",
-"index": 12,
-"seed": 100012,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-3.0-012.js"
-},
-{
-"key": "highway-Lane_keep_MPC-lane-5-density-3.0-013",
-"sim": "highway",
-"method": "Lane keep + MPC",
-"scenario": "lane-5-density-3.0",
-"index": 13,
-"seed": 100013,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-3.0-013.js"
-},
-{
-"key": "highway-Lane_keep_MPC-lane-5-density-3.0-015",
-"sim": "highway",
-"method": "Lane keep + MPC",
-"scenario": "lane-5-density-3.0",
-"index": 15,
-"seed": 100015,
-"success": false,
-"failure_class": "spawn conflict",
-"failure_step": 1,
-"failure_time": 0.4,
-"file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-3.0-015.js"
-},
-{
-"key": "highway-Lane_keep_MPC-lane-5-density-3.0-020",
-"sim": "highway",
-"method": "Lane keep + MPC",
-"scenario": "lane-5-density-3.0",
-"index": 20,
-"seed": 100020,
-"success": false,
-"failure_class": "spawn conflict",
-"failure_step": 0,
-"failure_time": 0.2,
-"file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-3.0-020.js"
 },
 {
 "key": "highway-LA-RL-lane-3-density-1.0-000",
@@ -543,20 +542,36 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-3-density-1.0-000.js"
 },
 {
-"key": "highway-LA-RL-lane-3-density-1.0-001",
+"key": "highway-LA-RL-lane-3-density-1.0-007",
 "sim": "highway",
 "method": "LA-RL",
 "scenario": "lane-3-density-1.0",
-"index": 1,
-"seed": 100001,
+"index": 7,
+"seed": 100007,
 "success": true,
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
-"file": "data/tracks/highway-LA-RL-lane-3-density-1.0-001.js"
+"plan": false,
+"file": "data/tracks/highway-LA-RL-lane-3-density-1.0-007.js"
+},
+{
+"key": "highway-LA-RL-lane-3-density-1.0-008",
+"sim": "highway",
+"method": "LA-RL",
+"scenario": "lane-3-density-1.0",
+"index": 8,
+"seed": 100008,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-LA-RL-lane-3-density-1.0-008.js"
 },
 {
 "key": "highway-LA-RL-lane-3-density-2.0-000",
@@ -569,6 +584,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-3-density-2.0-000.js"
 },
 {
@@ -582,7 +598,22 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-3-density-2.0-001.js"
+},
+{
+"key": "highway-LA-RL-lane-3-density-2.0-002",
+"sim": "highway",
+"method": "LA-RL",
+"scenario": "lane-3-density-2.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-LA-RL-lane-3-density-2.0-002.js"
 },
 {
 "key": "highway-LA-RL-lane-3-density-2.0-011",
@@ -595,6 +626,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-3-density-2.0-011.js"
 },
 {
@@ -608,6 +640,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-3-density-2.0-056.js"
 },
 {
@@ -621,6 +654,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-3-density-2.0-095.js"
 },
 {
@@ -634,6 +668,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-3-density-3.0-000.js"
 },
 {
@@ -647,7 +682,22 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-3-density-3.0-001.js"
+},
+{
+"key": "highway-LA-RL-lane-3-density-3.0-002",
+"sim": "highway",
+"method": "LA-RL",
+"scenario": "lane-3-density-3.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-LA-RL-lane-3-density-3.0-002.js"
 },
 {
 "key": "highway-LA-RL-lane-3-density-3.0-007",
@@ -660,6 +710,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-3-density-3.0-007.js"
 },
 {
@@ -673,20 +724,8 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-3-density-3.0-008.js"
-},
-{
-"key": "highway-LA-RL-lane-3-density-3.0-010",
-"sim": "highway",
-"method": "LA-RL",
-"scenario": "lane-3-density-3.0",
-"index": 10,
-"seed": 100010,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"file": "data/tracks/highway-LA-RL-lane-3-density-3.0-010.js"
 },
 {
 "key": "highway-LA-RL-lane-3-density-3.0-011",
@@ -699,20 +738,8 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 2,
 "failure_time": 0.6,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-3-density-3.0-011.js"
-},
-{
-"key": "highway-LA-RL-lane-3-density-3.0-015",
-"sim": "highway",
-"method": "LA-RL",
-"scenario": "lane-3-density-3.0",
-"index": 15,
-"seed": 100015,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"file": "data/tracks/highway-LA-RL-lane-3-density-3.0-015.js"
 },
 {
 "key": "highway-LA-RL-lane-3-density-3.0-056",
@@ -725,6 +752,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-3-density-3.0-056.js"
 },
 {
@@ -738,6 +766,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-3-density-3.0-063.js"
 },
 {
@@ -751,6 +780,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 7,
 "failure_time": 1.6,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-3-density-3.0-064.js"
 },
 {
@@ -764,6 +794,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-4-density-2.0-000.js"
 },
 {
@@ -777,7 +808,22 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-4-density-2.0-001.js"
+},
+{
+"key": "highway-LA-RL-lane-4-density-2.0-004",
+"sim": "highway",
+"method": "LA-RL",
+"scenario": "lane-4-density-2.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-LA-RL-lane-4-density-2.0-004.js"
 },
 {
 "key": "highway-LA-RL-lane-4-density-2.0-010",
@@ -790,6 +836,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-4-density-2.0-010.js"
 },
 {
@@ -803,6 +850,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-4-density-2.0-014.js"
 },
 {
@@ -816,6 +864,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-4-density-2.0-026.js"
 },
 {
@@ -829,6 +878,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-4-density-2.0-027.js"
 },
 {
@@ -842,20 +892,36 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-5-density-2.5-000.js"
 },
 {
-"key": "highway-LA-RL-lane-5-density-2.5-001",
+"key": "highway-LA-RL-lane-5-density-2.5-003",
 "sim": "highway",
 "method": "LA-RL",
 "scenario": "lane-5-density-2.5",
-"index": 1,
-"seed": 100001,
+"index": 3,
+"seed": 100003,
 "success": true,
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
-"file": "data/tracks/highway-LA-RL-lane-5-density-2.5-001.js"
+"plan": false,
+"file": "data/tracks/highway-LA-RL-lane-5-density-2.5-003.js"
+},
+{
+"key": "highway-LA-RL-lane-5-density-2.5-004",
+"sim": "highway",
+"method": "LA-RL",
+"scenario": "lane-5-density-2.5",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-LA-RL-lane-5-density-2.5-004.js"
 },
 {
 "key": "highway-LA-RL-lane-5-density-2.5-008",
@@ -868,6 +934,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-5-density-2.5-008.js"
 },
 {
@@ -881,6 +948,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-5-density-2.5-009.js"
 },
 {
@@ -894,6 +962,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-5-density-2.5-010.js"
 },
 {
@@ -907,33 +976,8 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 4,
 "failure_time": 1.0,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-5-density-2.5-015.js"
-},
-{
-"key": "highway-LA-RL-lane-5-density-2.5-020",
-"sim": "highway",
-"method": "LA-RL",
-"scenario": "lane-5-density-2.5",
-"index": 20,
-"seed": 100020,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"file": "data/tracks/highway-LA-RL-lane-5-density-2.5-020.js"
-},
-{
-"key": "highway-LA-RL-lane-5-density-2.5-034",
-"sim": "highway",
-"method": "LA-RL",
-"scenario": "lane-5-density-2.5",
-"index": 34,
-"seed": 100034,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"file": "data/tracks/highway-LA-RL-lane-5-density-2.5-034.js"
 },
 {
 "key": "highway-LA-RL-lane-5-density-3.0-000",
@@ -946,20 +990,36 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-5-density-3.0-000.js"
 },
 {
-"key": "highway-LA-RL-lane-5-density-3.0-001",
+"key": "highway-LA-RL-lane-5-density-3.0-003",
 "sim": "highway",
 "method": "LA-RL",
 "scenario": "lane-5-density-3.0",
-"index": 1,
-"seed": 100001,
+"index": 3,
+"seed": 100003,
 "success": true,
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
-"file": "data/tracks/highway-LA-RL-lane-5-density-3.0-001.js"
+"plan": false,
+"file": "data/tracks/highway-LA-RL-lane-5-density-3.0-003.js"
+},
+{
+"key": "highway-LA-RL-lane-5-density-3.0-004",
+"sim": "highway",
+"method": "LA-RL",
+"scenario": "lane-5-density-3.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-LA-RL-lane-5-density-3.0-004.js"
 },
 {
 "key": "highway-LA-RL-lane-5-density-3.0-007",
@@ -972,6 +1032,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 0,
 "failure_time": 0.2,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-5-density-3.0-007.js"
 },
 {
@@ -985,6 +1046,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 1,
 "failure_time": 0.4,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-5-density-3.0-008.js"
 },
 {
@@ -998,72 +1060,8 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 0,
 "failure_time": 0.2,
+"plan": false,
 "file": "data/tracks/highway-LA-RL-lane-5-density-3.0-009.js"
-},
-{
-"key": "highway-LA-RL-lane-5-density-3.0-010",
-"sim": "highway",
-"method": "LA-RL",
-"scenario": "lane-5-density-3.0",
-"index": 10,
-"seed": 100010,
-"success": false,
-"failure_class": "spawn conflict",
-"failure_step": 5,
-"failure_time": 1.2,
-"file": "data/tracks/highway-LA-RL-lane-5-density-3.0-010.js"
-},
-{
-"key": "highway-LA-RL-lane-5-density-3.0-012",
-"sim": "highway",
-"method": "LA-RL",
-"scenario": "lane-5-density-3.0",
-"index": 12,
-"seed": 100012,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"file": "data/tracks/highway-LA-RL-lane-5-density-3.0-012.js"
-},
-{
-"key": "highway-LA-RL-lane-5-density-3.0-013",
-"sim": "highway",
-"method": "LA-RL",
-"scenario": "lane-5-density-3.0",
-"index": 13,
-"seed": 100013,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"file": "data/tracks/highway-LA-RL-lane-5-density-3.0-013.js"
-},
-{
-"key": "highway-LA-RL-lane-5-density-3.0-015",
-"sim": "highway",
-"method": "LA-RL",
-"scenario": "lane-5-density-3.0",
-"index": 15,
-"seed": 100015,
-"success": false,
-"failure_class": "spawn conflict",
-"failure_step": 1,
-"failure_time": 0.4,
-"file": "data/tracks/highway-LA-RL-lane-5-density-3.0-015.js"
-},
-{
-"key": "highway-LA-RL-lane-5-density-3.0-020",
-"sim": "highway",
-"method": "LA-RL",
-"scenario": "lane-5-density-3.0",
-"index": 20,
-"seed": 100020,
-"success": false,
-"failure_class": "spawn conflict",
-"failure_step": 0,
-"failure_time": 0.2,
-"file": "data/tracks/highway-LA-RL-lane-5-density-3.0-020.js"
 },
 {
 "key": "highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-000",
@@ -1076,20 +1074,36 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-000.js"
 },
 {
-"key": "highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-001",
+"key": "highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-007",
 "sim": "highway",
 "method": "Rule (gap acceptance) + MPC",
 "scenario": "lane-3-density-1.0",
-"index": 1,
-"seed": 100001,
+"index": 7,
+"seed": 100007,
 "success": true,
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
-"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-001.js"
+"plan": false,
+"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-007.js"
+},
+{
+"key": "highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-008",
+"sim": "highway",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-3-density-1.0",
+"index": 8,
+"seed": 100008,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-008.js"
 },
 {
 "key": "highway-Rule_gap_acceptance_MPC-lane-3-density-2.0-000",
@@ -1102,6 +1116,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-2.0-000.js"
 },
 {
@@ -1115,7 +1130,22 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-2.0-001.js"
+},
+{
+"key": "highway-Rule_gap_acceptance_MPC-lane-3-density-2.0-002",
+"sim": "highway",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-3-density-2.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-2.0-002.js"
 },
 {
 "key": "highway-Rule_gap_acceptance_MPC-lane-3-density-2.0-011",
@@ -1128,6 +1158,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-2.0-011.js"
 },
 {
@@ -1141,6 +1172,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-2.0-056.js"
 },
 {
@@ -1154,6 +1186,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-2.0-095.js"
 },
 {
@@ -1167,6 +1200,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-3.0-000.js"
 },
 {
@@ -1180,7 +1214,22 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-3.0-001.js"
+},
+{
+"key": "highway-Rule_gap_acceptance_MPC-lane-3-density-3.0-002",
+"sim": "highway",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-3-density-3.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-3.0-002.js"
 },
 {
 "key": "highway-Rule_gap_acceptance_MPC-lane-3-density-3.0-007",
@@ -1193,6 +1242,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-3.0-007.js"
 },
 {
@@ -1206,20 +1256,8 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-3.0-008.js"
-},
-{
-"key": "highway-Rule_gap_acceptance_MPC-lane-3-density-3.0-010",
-"sim": "highway",
-"method": "Rule (gap acceptance) + MPC",
-"scenario": "lane-3-density-3.0",
-"index": 10,
-"seed": 100010,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-3.0-010.js"
 },
 {
 "key": "highway-Rule_gap_acceptance_MPC-lane-3-density-3.0-011",
@@ -1232,20 +1270,8 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 2,
 "failure_time": 0.6,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-3.0-011.js"
-},
-{
-"key": "highway-Rule_gap_acceptance_MPC-lane-3-density-3.0-015",
-"sim": "highway",
-"method": "Rule (gap acceptance) + MPC",
-"scenario": "lane-3-density-3.0",
-"index": 15,
-"seed": 100015,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-3.0-015.js"
 },
 {
 "key": "highway-Rule_gap_acceptance_MPC-lane-3-density-3.0-056",
@@ -1258,6 +1284,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-3.0-056.js"
 },
 {
@@ -1271,6 +1298,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-3.0-063.js"
 },
 {
@@ -1284,6 +1312,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 6,
 "failure_time": 1.4,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-3.0-064.js"
 },
 {
@@ -1297,6 +1326,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-000.js"
 },
 {
@@ -1310,7 +1340,22 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-001.js"
+},
+{
+"key": "highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-004",
+"sim": "highway",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-004.js"
 },
 {
 "key": "highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-010",
@@ -1323,6 +1368,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-010.js"
 },
 {
@@ -1336,6 +1382,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-014.js"
 },
 {
@@ -1349,6 +1396,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-026.js"
 },
 {
@@ -1362,6 +1410,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-027.js"
 },
 {
@@ -1375,20 +1424,36 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-000.js"
 },
 {
-"key": "highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-001",
+"key": "highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-003",
 "sim": "highway",
 "method": "Rule (gap acceptance) + MPC",
 "scenario": "lane-5-density-2.5",
-"index": 1,
-"seed": 100001,
+"index": 3,
+"seed": 100003,
 "success": true,
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
-"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-001.js"
+"plan": false,
+"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-003.js"
+},
+{
+"key": "highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-004",
+"sim": "highway",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-5-density-2.5",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-004.js"
 },
 {
 "key": "highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-008",
@@ -1401,6 +1466,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-008.js"
 },
 {
@@ -1414,6 +1480,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-009.js"
 },
 {
@@ -1427,6 +1494,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-010.js"
 },
 {
@@ -1440,33 +1508,8 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 4,
 "failure_time": 1.0,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-015.js"
-},
-{
-"key": "highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-020",
-"sim": "highway",
-"method": "Rule (gap acceptance) + MPC",
-"scenario": "lane-5-density-2.5",
-"index": 20,
-"seed": 100020,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-020.js"
-},
-{
-"key": "highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-034",
-"sim": "highway",
-"method": "Rule (gap acceptance) + MPC",
-"scenario": "lane-5-density-2.5",
-"index": 34,
-"seed": 100034,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-034.js"
 },
 {
 "key": "highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-000",
@@ -1479,20 +1522,36 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-000.js"
 },
 {
-"key": "highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-001",
+"key": "highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-003",
 "sim": "highway",
 "method": "Rule (gap acceptance) + MPC",
 "scenario": "lane-5-density-3.0",
-"index": 1,
-"seed": 100001,
+"index": 3,
+"seed": 100003,
 "success": true,
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
-"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-001.js"
+"plan": false,
+"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-003.js"
+},
+{
+"key": "highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-004",
+"sim": "highway",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-5-density-3.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-004.js"
 },
 {
 "key": "highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-007",
@@ -1505,6 +1564,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 0,
 "failure_time": 0.2,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-007.js"
 },
 {
@@ -1518,6 +1578,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 1,
 "failure_time": 0.4,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-008.js"
 },
 {
@@ -1531,72 +1592,540 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 0,
 "failure_time": 0.2,
+"plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-009.js"
 },
 {
-"key": "highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-010",
-"sim": "highway",
-"method": "Rule (gap acceptance) + MPC",
-"scenario": "lane-5-density-3.0",
+"key": "sumo-DRB-FSM_System-lane-3-density-1.0-000",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-1.0",
+"index": 0,
+"seed": 100000,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-1.0-000.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-3-density-1.0-007",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-1.0",
+"index": 7,
+"seed": 100007,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-1.0-007.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-3-density-1.0-008",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-1.0",
+"index": 8,
+"seed": 100008,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-1.0-008.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-3-density-2.0-000",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-2.0",
+"index": 0,
+"seed": 100000,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-2.0-000.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-3-density-2.0-001",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-2.0",
+"index": 1,
+"seed": 100001,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-2.0-001.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-3-density-2.0-002",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-2.0",
+"index": 2,
+"seed": 100002,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-2.0-002.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-3-density-2.0-011",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-2.0",
+"index": 11,
+"seed": 100011,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-2.0-011.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-3-density-2.0-056",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-2.0",
+"index": 56,
+"seed": 100056,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-2.0-056.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-3-density-2.0-095",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-2.0",
+"index": 95,
+"seed": 100095,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 10,
+"failure_time": 2.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-2.0-095.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-3-density-3.0-000",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-3.0",
+"index": 0,
+"seed": 100000,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-3.0-000.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-3-density-3.0-001",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-3.0",
+"index": 1,
+"seed": 100001,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-3.0-001.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-3-density-3.0-002",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-3.0",
+"index": 2,
+"seed": 100002,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-3.0-002.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-3-density-3.0-007",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-3.0",
+"index": 7,
+"seed": 100007,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-3.0-007.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-3-density-3.0-008",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-3.0",
+"index": 8,
+"seed": 100008,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-3.0-008.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-3-density-3.0-011",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-3.0",
+"index": 11,
+"seed": 100011,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-3.0-011.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-3-density-3.0-056",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-3.0",
+"index": 56,
+"seed": 100056,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-3.0-056.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-3-density-3.0-063",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-3.0",
+"index": 63,
+"seed": 100063,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-3.0-063.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-3-density-3.0-064",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-3.0",
+"index": 64,
+"seed": 100064,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-3.0-064.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-4-density-2.0-000",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-4-density-2.0",
+"index": 0,
+"seed": 100000,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-4-density-2.0-000.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-4-density-2.0-001",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-4-density-2.0",
+"index": 1,
+"seed": 100001,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-4-density-2.0-001.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-4-density-2.0-004",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-4-density-2.0",
+"index": 4,
+"seed": 100004,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-4-density-2.0-004.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-4-density-2.0-010",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-4-density-2.0",
 "index": 10,
 "seed": 100010,
 "success": false,
-"failure_class": "spawn conflict",
-"failure_step": 5,
-"failure_time": 1.2,
-"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-010.js"
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-4-density-2.0-010.js"
 },
 {
-"key": "highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-012",
-"sim": "highway",
-"method": "Rule (gap acceptance) + MPC",
-"scenario": "lane-5-density-3.0",
-"index": 12,
-"seed": 100012,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-012.js"
+"key": "sumo-DRB-FSM_System-lane-4-density-2.0-014",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-4-density-2.0",
+"index": 14,
+"seed": 100014,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-4-density-2.0-014.js"
 },
 {
-"key": "highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-013",
-"sim": "highway",
-"method": "Rule (gap acceptance) + MPC",
-"scenario": "lane-5-density-3.0",
-"index": 13,
-"seed": 100013,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-013.js"
+"key": "sumo-DRB-FSM_System-lane-4-density-2.0-026",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-4-density-2.0",
+"index": 26,
+"seed": 100026,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-4-density-2.0-026.js"
 },
 {
-"key": "highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-015",
-"sim": "highway",
-"method": "Rule (gap acceptance) + MPC",
-"scenario": "lane-5-density-3.0",
+"key": "sumo-DRB-FSM_System-lane-4-density-2.0-027",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-4-density-2.0",
+"index": 27,
+"seed": 100027,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-4-density-2.0-027.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-5-density-2.5-000",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-5-density-2.5",
+"index": 0,
+"seed": 100000,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-5-density-2.5-000.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-5-density-2.5-003",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-5-density-2.5",
+"index": 3,
+"seed": 100003,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-5-density-2.5-003.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-5-density-2.5-004",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-5-density-2.5",
+"index": 4,
+"seed": 100004,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-5-density-2.5-004.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-5-density-2.5-008",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-5-density-2.5",
+"index": 8,
+"seed": 100008,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-5-density-2.5-008.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-5-density-2.5-009",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-5-density-2.5",
+"index": 9,
+"seed": 100009,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-5-density-2.5-009.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-5-density-2.5-010",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-5-density-2.5",
+"index": 10,
+"seed": 100010,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-5-density-2.5-010.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-5-density-2.5-015",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-5-density-2.5",
 "index": 15,
 "seed": 100015,
 "success": false,
-"failure_class": "spawn conflict",
-"failure_step": 1,
-"failure_time": 0.4,
-"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-015.js"
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-5-density-2.5-015.js"
 },
 {
-"key": "highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-020",
-"sim": "highway",
-"method": "Rule (gap acceptance) + MPC",
+"key": "sumo-DRB-FSM_System-lane-5-density-3.0-000",
+"sim": "sumo",
+"method": "DRB-FSM System",
 "scenario": "lane-5-density-3.0",
-"index": 20,
-"seed": 100020,
+"index": 0,
+"seed": 100000,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-5-density-3.0-000.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-5-density-3.0-003",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-5-density-3.0",
+"index": 3,
+"seed": 100003,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-5-density-3.0-003.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-5-density-3.0-004",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-5-density-3.0",
+"index": 4,
+"seed": 100004,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-5-density-3.0-004.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-5-density-3.0-007",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-5-density-3.0",
+"index": 7,
+"seed": 100007,
 "success": false,
 "failure_class": "spawn conflict",
 "failure_step": 0,
 "failure_time": 0.2,
-"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-020.js"
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-5-density-3.0-007.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-5-density-3.0-008",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-5-density-3.0",
+"index": 8,
+"seed": 100008,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-5-density-3.0-008.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-5-density-3.0-009",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-5-density-3.0",
+"index": 9,
+"seed": 100009,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-5-density-3.0-009.js"
 },
 {
 "key": "sumo-Lane_keep_MPC-lane-3-density-1.0-000",
@@ -1609,20 +2138,36 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-1.0-000.js"
 },
 {
-"key": "sumo-Lane_keep_MPC-lane-3-density-1.0-001",
+"key": "sumo-Lane_keep_MPC-lane-3-density-1.0-007",
 "sim": "sumo",
 "method": "Lane keep + MPC",
 "scenario": "lane-3-density-1.0",
-"index": 1,
-"seed": 100001,
+"index": 7,
+"seed": 100007,
 "success": true,
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
-"file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-1.0-001.js"
+"plan": false,
+"file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-1.0-007.js"
+},
+{
+"key": "sumo-Lane_keep_MPC-lane-3-density-1.0-008",
+"sim": "sumo",
+"method": "Lane keep + MPC",
+"scenario": "lane-3-density-1.0",
+"index": 8,
+"seed": 100008,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-1.0-008.js"
 },
 {
 "key": "sumo-Lane_keep_MPC-lane-3-density-2.0-000",
@@ -1635,6 +2180,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-2.0-000.js"
 },
 {
@@ -1648,7 +2194,22 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-2.0-001.js"
+},
+{
+"key": "sumo-Lane_keep_MPC-lane-3-density-2.0-002",
+"sim": "sumo",
+"method": "Lane keep + MPC",
+"scenario": "lane-3-density-2.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-2.0-002.js"
 },
 {
 "key": "sumo-Lane_keep_MPC-lane-3-density-2.0-011",
@@ -1661,6 +2222,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 5,
 "failure_time": 1.2,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-2.0-011.js"
 },
 {
@@ -1674,6 +2236,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 8,
 "failure_time": 1.8,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-2.0-056.js"
 },
 {
@@ -1687,6 +2250,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-2.0-095.js"
 },
 {
@@ -1700,6 +2264,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 8,
 "failure_time": 1.8,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-3.0-000.js"
 },
 {
@@ -1713,7 +2278,22 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-3.0-001.js"
+},
+{
+"key": "sumo-Lane_keep_MPC-lane-3-density-3.0-002",
+"sim": "sumo",
+"method": "Lane keep + MPC",
+"scenario": "lane-3-density-3.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-3.0-002.js"
 },
 {
 "key": "sumo-Lane_keep_MPC-lane-3-density-3.0-007",
@@ -1726,6 +2306,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 3,
 "failure_time": 0.8,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-3.0-007.js"
 },
 {
@@ -1739,20 +2320,8 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 3,
 "failure_time": 0.8,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-3.0-008.js"
-},
-{
-"key": "sumo-Lane_keep_MPC-lane-3-density-3.0-010",
-"sim": "sumo",
-"method": "Lane keep + MPC",
-"scenario": "lane-3-density-3.0",
-"index": 10,
-"seed": 100010,
-"success": false,
-"failure_class": "spawn conflict",
-"failure_step": 5,
-"failure_time": 1.2,
-"file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-3.0-010.js"
 },
 {
 "key": "sumo-Lane_keep_MPC-lane-3-density-3.0-011",
@@ -1765,20 +2334,8 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 2,
 "failure_time": 0.6,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-3.0-011.js"
-},
-{
-"key": "sumo-Lane_keep_MPC-lane-3-density-3.0-015",
-"sim": "sumo",
-"method": "Lane keep + MPC",
-"scenario": "lane-3-density-3.0",
-"index": 15,
-"seed": 100015,
-"success": false,
-"failure_class": "spawn conflict",
-"failure_step": 11,
-"failure_time": 2.4,
-"file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-3.0-015.js"
 },
 {
 "key": "sumo-Lane_keep_MPC-lane-3-density-3.0-056",
@@ -1791,6 +2348,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 3,
 "failure_time": 0.8,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-3.0-056.js"
 },
 {
@@ -1804,6 +2362,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 3,
 "failure_time": 0.8,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-3.0-063.js"
 },
 {
@@ -1817,6 +2376,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 3,
 "failure_time": 0.8,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-3.0-064.js"
 },
 {
@@ -1830,6 +2390,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-4-density-2.0-000.js"
 },
 {
@@ -1843,7 +2404,22 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-4-density-2.0-001.js"
+},
+{
+"key": "sumo-Lane_keep_MPC-lane-4-density-2.0-004",
+"sim": "sumo",
+"method": "Lane keep + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Lane_keep_MPC-lane-4-density-2.0-004.js"
 },
 {
 "key": "sumo-Lane_keep_MPC-lane-4-density-2.0-010",
@@ -1856,6 +2432,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-4-density-2.0-010.js"
 },
 {
@@ -1869,6 +2446,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-4-density-2.0-014.js"
 },
 {
@@ -1882,6 +2460,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 9,
 "failure_time": 2.0,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-4-density-2.0-026.js"
 },
 {
@@ -1895,6 +2474,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 5,
 "failure_time": 1.2,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-4-density-2.0-027.js"
 },
 {
@@ -1908,20 +2488,36 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-2.5-000.js"
 },
 {
-"key": "sumo-Lane_keep_MPC-lane-5-density-2.5-001",
+"key": "sumo-Lane_keep_MPC-lane-5-density-2.5-003",
 "sim": "sumo",
 "method": "Lane keep + MPC",
 "scenario": "lane-5-density-2.5",
-"index": 1,
-"seed": 100001,
+"index": 3,
+"seed": 100003,
 "success": true,
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
-"file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-2.5-001.js"
+"plan": false,
+"file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-2.5-003.js"
+},
+{
+"key": "sumo-Lane_keep_MPC-lane-5-density-2.5-004",
+"sim": "sumo",
+"method": "Lane keep + MPC",
+"scenario": "lane-5-density-2.5",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-2.5-004.js"
 },
 {
 "key": "sumo-Lane_keep_MPC-lane-5-density-2.5-008",
@@ -1934,6 +2530,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 2,
 "failure_time": 0.6,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-2.5-008.js"
 },
 {
@@ -1947,6 +2544,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 3,
 "failure_time": 0.8,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-2.5-009.js"
 },
 {
@@ -1960,6 +2558,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 4,
 "failure_time": 1.0,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-2.5-010.js"
 },
 {
@@ -1973,33 +2572,8 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 2,
 "failure_time": 0.6,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-2.5-015.js"
-},
-{
-"key": "sumo-Lane_keep_MPC-lane-5-density-2.5-020",
-"sim": "sumo",
-"method": "Lane keep + MPC",
-"scenario": "lane-5-density-2.5",
-"index": 20,
-"seed": 100020,
-"success": false,
-"failure_class": "spawn conflict",
-"failure_step": 3,
-"failure_time": 0.8,
-"file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-2.5-020.js"
-},
-{
-"key": "sumo-Lane_keep_MPC-lane-5-density-2.5-034",
-"sim": "sumo",
-"method": "Lane keep + MPC",
-"scenario": "lane-5-density-2.5",
-"index": 34,
-"seed": 100034,
-"success": false,
-"failure_class": "spawn conflict",
-"failure_step": 3,
-"failure_time": 0.8,
-"file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-2.5-034.js"
 },
 {
 "key": "sumo-Lane_keep_MPC-lane-5-density-3.0-000",
@@ -2012,20 +2586,36 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 6,
 "failure_time": 1.4,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-3.0-000.js"
 },
 {
-"key": "sumo-Lane_keep_MPC-lane-5-density-3.0-001",
+"key": "sumo-Lane_keep_MPC-lane-5-density-3.0-003",
 "sim": "sumo",
 "method": "Lane keep + MPC",
 "scenario": "lane-5-density-3.0",
-"index": 1,
-"seed": 100001,
+"index": 3,
+"seed": 100003,
 "success": true,
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
-"file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-3.0-001.js"
+"plan": false,
+"file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-3.0-003.js"
+},
+{
+"key": "sumo-Lane_keep_MPC-lane-5-density-3.0-004",
+"sim": "sumo",
+"method": "Lane keep + MPC",
+"scenario": "lane-5-density-3.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-3.0-004.js"
 },
 {
 "key": "sumo-Lane_keep_MPC-lane-5-density-3.0-007",
@@ -2038,6 +2628,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 0,
 "failure_time": 0.2,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-3.0-007.js"
 },
 {
@@ -2051,6 +2642,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 1,
 "failure_time": 0.4,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-3.0-008.js"
 },
 {
@@ -2064,72 +2656,8 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 0,
 "failure_time": 0.2,
+"plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-3.0-009.js"
-},
-{
-"key": "sumo-Lane_keep_MPC-lane-5-density-3.0-010",
-"sim": "sumo",
-"method": "Lane keep + MPC",
-"scenario": "lane-5-density-3.0",
-"index": 10,
-"seed": 100010,
-"success": false,
-"failure_class": "spawn conflict",
-"failure_step": 2,
-"failure_time": 0.6,
-"file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-3.0-010.js"
-},
-{
-"key": "sumo-Lane_keep_MPC-lane-5-density-3.0-012",
-"sim": "sumo",
-"method": "Lane keep + MPC",
-"scenario": "lane-5-density-3.0",
-"index": 12,
-"seed": 100012,
-"success": false,
-"failure_class": "spawn conflict",
-"failure_step": 8,
-"failure_time": 1.8,
-"file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-3.0-012.js"
-},
-{
-"key": "sumo-Lane_keep_MPC-lane-5-density-3.0-013",
-"sim": "sumo",
-"method": "Lane keep + MPC",
-"scenario": "lane-5-density-3.0",
-"index": 13,
-"seed": 100013,
-"success": false,
-"failure_class": "spawn conflict",
-"failure_step": 13,
-"failure_time": 2.8,
-"file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-3.0-013.js"
-},
-{
-"key": "sumo-Lane_keep_MPC-lane-5-density-3.0-015",
-"sim": "sumo",
-"method": "Lane keep + MPC",
-"scenario": "lane-5-density-3.0",
-"index": 15,
-"seed": 100015,
-"success": false,
-"failure_class": "spawn conflict",
-"failure_step": 1,
-"failure_time": 0.4,
-"file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-3.0-015.js"
-},
-{
-"key": "sumo-Lane_keep_MPC-lane-5-density-3.0-020",
-"sim": "sumo",
-"method": "Lane keep + MPC",
-"scenario": "lane-5-density-3.0",
-"index": 20,
-"seed": 100020,
-"success": false,
-"failure_class": "spawn conflict",
-"failure_step": 0,
-"failure_time": 0.2,
-"file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-3.0-020.js"
 },
 {
 "key": "sumo-LA-RL-lane-3-density-1.0-000",
@@ -2142,20 +2670,36 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": true,
 "file": "data/tracks/sumo-LA-RL-lane-3-density-1.0-000.js"
 },
 {
-"key": "sumo-LA-RL-lane-3-density-1.0-001",
+"key": "sumo-LA-RL-lane-3-density-1.0-007",
 "sim": "sumo",
 "method": "LA-RL",
 "scenario": "lane-3-density-1.0",
-"index": 1,
-"seed": 100001,
+"index": 7,
+"seed": 100007,
 "success": true,
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
-"file": "data/tracks/sumo-LA-RL-lane-3-density-1.0-001.js"
+"plan": true,
+"file": "data/tracks/sumo-LA-RL-lane-3-density-1.0-007.js"
+},
+{
+"key": "sumo-LA-RL-lane-3-density-1.0-008",
+"sim": "sumo",
+"method": "LA-RL",
+"scenario": "lane-3-density-1.0",
+"index": 8,
+"seed": 100008,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL-lane-3-density-1.0-008.js"
 },
 {
 "key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-000",
@@ -2168,20 +2712,36 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-000.js"
 },
 {
-"key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-001",
+"key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-007",
 "sim": "sumo",
 "method": "Rule (gap acceptance) + MPC",
 "scenario": "lane-3-density-1.0",
-"index": 1,
-"seed": 100001,
+"index": 7,
+"seed": 100007,
 "success": true,
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
-"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-001.js"
+"plan": false,
+"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-007.js"
+},
+{
+"key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-008",
+"sim": "sumo",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-3-density-1.0",
+"index": 8,
+"seed": 100008,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-008.js"
 },
 {
 "key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-2.0-000",
@@ -2194,6 +2754,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-2.0-000.js"
 },
 {
@@ -2207,7 +2768,22 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-2.0-001.js"
+},
+{
+"key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-2.0-002",
+"sim": "sumo",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-3-density-2.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-2.0-002.js"
 },
 {
 "key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-2.0-011",
@@ -2220,6 +2796,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-2.0-011.js"
 },
 {
@@ -2233,6 +2810,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-2.0-056.js"
 },
 {
@@ -2246,6 +2824,7 @@ LARL.catalogue = [
 "failure_class": "side-swipe during an ego change",
 "failure_step": 11,
 "failure_time": 2.4,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-2.0-095.js"
 },
 {
@@ -2259,6 +2838,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 8,
 "failure_time": 1.8,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-3.0-000.js"
 },
 {
@@ -2272,7 +2852,22 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-3.0-001.js"
+},
+{
+"key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-3.0-002",
+"sim": "sumo",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-3-density-3.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-3.0-002.js"
 },
 {
 "key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-3.0-007",
@@ -2285,6 +2880,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 3,
 "failure_time": 0.8,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-3.0-007.js"
 },
 {
@@ -2298,20 +2894,8 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 3,
 "failure_time": 0.8,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-3.0-008.js"
-},
-{
-"key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-3.0-010",
-"sim": "sumo",
-"method": "Rule (gap acceptance) + MPC",
-"scenario": "lane-3-density-3.0",
-"index": 10,
-"seed": 100010,
-"success": false,
-"failure_class": "spawn conflict",
-"failure_step": 5,
-"failure_time": 1.2,
-"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-3.0-010.js"
 },
 {
 "key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-3.0-011",
@@ -2324,20 +2908,8 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 2,
 "failure_time": 0.6,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-3.0-011.js"
-},
-{
-"key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-3.0-015",
-"sim": "sumo",
-"method": "Rule (gap acceptance) + MPC",
-"scenario": "lane-3-density-3.0",
-"index": 15,
-"seed": 100015,
-"success": false,
-"failure_class": "spawn conflict",
-"failure_step": 11,
-"failure_time": 2.4,
-"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-3.0-015.js"
 },
 {
 "key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-3.0-056",
@@ -2350,6 +2922,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 2,
 "failure_time": 0.6,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-3.0-056.js"
 },
 {
@@ -2363,6 +2936,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 3,
 "failure_time": 0.8,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-3.0-063.js"
 },
 {
@@ -2376,6 +2950,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 3,
 "failure_time": 0.8,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-3.0-064.js"
 },
 {
@@ -2389,6 +2964,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-000.js"
 },
 {
@@ -2402,7 +2978,22 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-001.js"
+},
+{
+"key": "sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-004",
+"sim": "sumo",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-004.js"
 },
 {
 "key": "sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-010",
@@ -2415,6 +3006,7 @@ LARL.catalogue = [
 "failure_class": "ego rear-ends its leader",
 "failure_step": 9,
 "failure_time": 2.0,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-010.js"
 },
 {
@@ -2428,6 +3020,7 @@ LARL.catalogue = [
 "failure_class": "ego rear-ends its leader",
 "failure_step": 9,
 "failure_time": 2.0,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-014.js"
 },
 {
@@ -2441,6 +3034,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 8,
 "failure_time": 1.8,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-026.js"
 },
 {
@@ -2454,6 +3048,7 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-027.js"
 },
 {
@@ -2467,20 +3062,36 @@ LARL.catalogue = [
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-000.js"
 },
 {
-"key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-001",
+"key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-003",
 "sim": "sumo",
 "method": "Rule (gap acceptance) + MPC",
 "scenario": "lane-5-density-2.5",
-"index": 1,
-"seed": 100001,
+"index": 3,
+"seed": 100003,
 "success": true,
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
-"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-001.js"
+"plan": false,
+"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-003.js"
+},
+{
+"key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-004",
+"sim": "sumo",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-5-density-2.5",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-004.js"
 },
 {
 "key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-008",
@@ -2493,6 +3104,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 2,
 "failure_time": 0.6,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-008.js"
 },
 {
@@ -2506,6 +3118,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 3,
 "failure_time": 0.8,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-009.js"
 },
 {
@@ -2519,6 +3132,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 4,
 "failure_time": 1.0,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-010.js"
 },
 {
@@ -2532,33 +3146,8 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 2,
 "failure_time": 0.6,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-015.js"
-},
-{
-"key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-020",
-"sim": "sumo",
-"method": "Rule (gap acceptance) + MPC",
-"scenario": "lane-5-density-2.5",
-"index": 20,
-"seed": 100020,
-"success": false,
-"failure_class": "spawn conflict",
-"failure_step": 3,
-"failure_time": 0.8,
-"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-020.js"
-},
-{
-"key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-034",
-"sim": "sumo",
-"method": "Rule (gap acceptance) + MPC",
-"scenario": "lane-5-density-2.5",
-"index": 34,
-"seed": 100034,
-"success": false,
-"failure_class": "spawn conflict",
-"failure_step": 3,
-"failure_time": 0.8,
-"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-034.js"
 },
 {
 "key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-000",
@@ -2571,20 +3160,36 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 6,
 "failure_time": 1.4,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-000.js"
 },
 {
-"key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-001",
+"key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-003",
 "sim": "sumo",
 "method": "Rule (gap acceptance) + MPC",
 "scenario": "lane-5-density-3.0",
-"index": 1,
-"seed": 100001,
+"index": 3,
+"seed": 100003,
 "success": true,
 "failure_class": null,
 "failure_step": null,
 "failure_time": null,
-"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-001.js"
+"plan": false,
+"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-003.js"
+},
+{
+"key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-004",
+"sim": "sumo",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-5-density-3.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-004.js"
 },
 {
 "key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-007",
@@ -2597,6 +3202,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 0,
 "failure_time": 0.2,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-007.js"
 },
 {
@@ -2610,6 +3216,7 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 1,
 "failure_time": 0.4,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-008.js"
 },
 {
@@ -2623,71 +3230,539 @@ LARL.catalogue = [
 "failure_class": "spawn conflict",
 "failure_step": 0,
 "failure_time": 0.2,
+"plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-009.js"
 },
 {
-"key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-010",
+"key": "sumo-SO-DM_System-lane-3-density-1.0-000",
 "sim": "sumo",
-"method": "Rule (gap acceptance) + MPC",
-"scenario": "lane-5-density-3.0",
+"method": "SO-DM System",
+"scenario": "lane-3-density-1.0",
+"index": 0,
+"seed": 100000,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-3-density-1.0-000.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-3-density-1.0-007",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-3-density-1.0",
+"index": 7,
+"seed": 100007,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-3-density-1.0-007.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-3-density-1.0-008",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-3-density-1.0",
+"index": 8,
+"seed": 100008,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-3-density-1.0-008.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-3-density-2.0-000",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-3-density-2.0",
+"index": 0,
+"seed": 100000,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-3-density-2.0-000.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-3-density-2.0-001",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-3-density-2.0",
+"index": 1,
+"seed": 100001,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-3-density-2.0-001.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-3-density-2.0-002",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-3-density-2.0",
+"index": 2,
+"seed": 100002,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-3-density-2.0-002.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-3-density-2.0-011",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-3-density-2.0",
+"index": 11,
+"seed": 100011,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-3-density-2.0-011.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-3-density-2.0-056",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-3-density-2.0",
+"index": 56,
+"seed": 100056,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-3-density-2.0-056.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-3-density-2.0-095",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-3-density-2.0",
+"index": 95,
+"seed": 100095,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 6,
+"failure_time": 1.4,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-3-density-2.0-095.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-3-density-3.0-000",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-3-density-3.0",
+"index": 0,
+"seed": 100000,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-3-density-3.0-000.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-3-density-3.0-001",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-3-density-3.0",
+"index": 1,
+"seed": 100001,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-3-density-3.0-001.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-3-density-3.0-002",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-3-density-3.0",
+"index": 2,
+"seed": 100002,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-3-density-3.0-002.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-3-density-3.0-007",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-3-density-3.0",
+"index": 7,
+"seed": 100007,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-3-density-3.0-007.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-3-density-3.0-008",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-3-density-3.0",
+"index": 8,
+"seed": 100008,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-3-density-3.0-008.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-3-density-3.0-011",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-3-density-3.0",
+"index": 11,
+"seed": 100011,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-3-density-3.0-011.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-3-density-3.0-056",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-3-density-3.0",
+"index": 56,
+"seed": 100056,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-3-density-3.0-056.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-3-density-3.0-063",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-3-density-3.0",
+"index": 63,
+"seed": 100063,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-3-density-3.0-063.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-3-density-3.0-064",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-3-density-3.0",
+"index": 64,
+"seed": 100064,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-3-density-3.0-064.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-4-density-2.0-000",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-4-density-2.0",
+"index": 0,
+"seed": 100000,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-4-density-2.0-000.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-4-density-2.0-001",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-4-density-2.0",
+"index": 1,
+"seed": 100001,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-4-density-2.0-001.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-4-density-2.0-004",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-4-density-2.0",
+"index": 4,
+"seed": 100004,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-4-density-2.0-004.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-4-density-2.0-010",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-4-density-2.0",
 "index": 10,
 "seed": 100010,
 "success": false,
-"failure_class": "spawn conflict",
-"failure_step": 2,
-"failure_time": 0.6,
-"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-010.js"
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-4-density-2.0-010.js"
 },
 {
-"key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-012",
+"key": "sumo-SO-DM_System-lane-4-density-2.0-014",
 "sim": "sumo",
-"method": "Rule (gap acceptance) + MPC",
-"scenario": "lane-5-density-3.0",
-"index": 12,
-"seed": 100012,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-012.js"
-},
-{
-"key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-013",
-"sim": "sumo",
-"method": "Rule (gap acceptance) + MPC",
-"scenario": "lane-5-density-3.0",
-"index": 13,
-"seed": 100013,
+"method": "SO-DM System",
+"scenario": "lane-4-density-2.0",
+"index": 14,
+"seed": 100014,
 "success": false,
-"failure_class": "spawn conflict",
-"failure_step": 13,
-"failure_time": 2.8,
-"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-013.js"
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-4-density-2.0-014.js"
 },
 {
-"key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-015",
+"key": "sumo-SO-DM_System-lane-4-density-2.0-026",
 "sim": "sumo",
-"method": "Rule (gap acceptance) + MPC",
-"scenario": "lane-5-density-3.0",
+"method": "SO-DM System",
+"scenario": "lane-4-density-2.0",
+"index": 26,
+"seed": 100026,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-4-density-2.0-026.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-4-density-2.0-027",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-4-density-2.0",
+"index": 27,
+"seed": 100027,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-4-density-2.0-027.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-5-density-2.5-000",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-5-density-2.5",
+"index": 0,
+"seed": 100000,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-5-density-2.5-000.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-5-density-2.5-003",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-5-density-2.5",
+"index": 3,
+"seed": 100003,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-5-density-2.5-003.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-5-density-2.5-004",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-5-density-2.5",
+"index": 4,
+"seed": 100004,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-5-density-2.5-004.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-5-density-2.5-008",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-5-density-2.5",
+"index": 8,
+"seed": 100008,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-5-density-2.5-008.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-5-density-2.5-009",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-5-density-2.5",
+"index": 9,
+"seed": 100009,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-5-density-2.5-009.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-5-density-2.5-010",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-5-density-2.5",
+"index": 10,
+"seed": 100010,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-5-density-2.5-010.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-5-density-2.5-015",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-5-density-2.5",
 "index": 15,
 "seed": 100015,
 "success": false,
-"failure_class": "spawn conflict",
-"failure_step": 1,
-"failure_time": 0.4,
-"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-015.js"
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-5-density-2.5-015.js"
 },
 {
-"key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-020",
+"key": "sumo-SO-DM_System-lane-5-density-3.0-000",
 "sim": "sumo",
-"method": "Rule (gap acceptance) + MPC",
+"method": "SO-DM System",
 "scenario": "lane-5-density-3.0",
-"index": 20,
-"seed": 100020,
+"index": 0,
+"seed": 100000,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-5-density-3.0-000.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-5-density-3.0-003",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-5-density-3.0",
+"index": 3,
+"seed": 100003,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-5-density-3.0-003.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-5-density-3.0-004",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-5-density-3.0",
+"index": 4,
+"seed": 100004,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-5-density-3.0-004.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-5-density-3.0-007",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-5-density-3.0",
+"index": 7,
+"seed": 100007,
 "success": false,
 "failure_class": "spawn conflict",
 "failure_step": 0,
 "failure_time": 0.2,
-"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-020.js"
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-5-density-3.0-007.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-5-density-3.0-008",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-5-density-3.0",
+"index": 8,
+"seed": 100008,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-5-density-3.0-008.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-5-density-3.0-009",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-5-density-3.0",
+"index": 9,
+"seed": 100009,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-5-density-3.0-009.js"
 }
 ];
