@@ -157,6 +157,14 @@ class TrafficVariant:
             raise self._error(f"drivers.{other}", f"sets {other}'s driver models only; the {sim} simulator cannot "
                                                   f"express them (add a [drivers.{sim}] section to run it there)")
 
+    def check_scenario(self, sim: str, lane_width: float) -> None:
+        """What an adapter checks before it builds anything: ``sim`` can express the variant, and the
+        scenario (``lane_width`` [m]) was given the variant's road (:class:`larl.env.LARLEnv` does)."""
+        self.check_simulator(sim)
+        if not math.isclose(self.road.lane_width, lane_width):
+            raise ValueError(f"traffic variant {self.name!r} has {self.road.lane_width}-m lanes; the scenario "
+                             f"{lane_width}-m (apply the variant to the scenario first)")
+
     def record(self) -> dict:
         """The complete variant as plain data (a run's ``config.json``)."""
         data = dataclasses.asdict(self)
@@ -179,6 +187,11 @@ class TrafficVariant:
             return np.ones(count)
         rng = np.random.default_rng([seed, 2])
         return 1.0 + spread * np.clip(rng.standard_normal(count), -DESIRED_SPEED_CLIP, DESIRED_SPEED_CLIP)
+
+
+def speed_limit(variant: TrafficVariant | None, default: float) -> float:
+    """The lane speed limit [m/s] under ``variant`` (``default`` without one, or when it keeps the limit)."""
+    return variant.road.speed_limit if variant is not None and variant.road.speed_limit else default
 
 
 def _positive(variant: TrafficVariant, name: str, value, allow_zero: bool = False) -> None:

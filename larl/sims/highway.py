@@ -35,7 +35,6 @@ partner is the crashed vehicle nearest to the ego.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -43,9 +42,9 @@ import numpy as np
 from larl.config import HIGHWAY_SPEED_LIMIT, VEHICLE_LENGTH, ScenarioConfig
 from larl.scene import Scene
 from larl.sims.base import ControlLimits
-from larl.sims.placement import initial_traffic
+from larl.sims.placement import highway_placement, vary_traffic
 from larl.state import Control, StepResult, TrafficState, VehicleState, lane_index
-from larl.variants import HighwayDrivers, TrafficVariant
+from larl.variants import HighwayDrivers, TrafficVariant, speed_limit
 
 # HighwayDrivers field → highway-env IDMVehicle attribute
 IDM_ATTRIBUTES = {"time_wanted": "TIME_WANTED", "delta": "DELTA", "politeness": "POLITENESS",
@@ -158,10 +157,7 @@ class HighwaySimulator:
         from highway_env.road.lane import StraightLane
 
         if variant is not None:
-            variant.check_simulator("highway")
-            if not math.isclose(variant.road.lane_width, scenario.lane_width):
-                raise ValueError(f"traffic variant {variant.name!r} has {variant.road.lane_width}-m lanes; the "
-                                 f"scenario {scenario.lane_width}-m (apply the variant to the scenario first)")
+            variant.check_scenario("highway", scenario.lane_width)
         self.scenario = scenario
         self.variant = variant
         self.vectorised_road = vectorised_road
@@ -175,9 +171,8 @@ class HighwaySimulator:
         if stock_road:
             self.env = HighwayEnv(config=config)
         else:
-            limit = variant.road.speed_limit if variant is not None and variant.road.speed_limit else None
             self.env = _variant_env_class()(config={**config, "lane_width": scenario.lane_width,
-                                                    "speed_limit": limit or HIGHWAY_SPEED_LIMIT})
+                                                    "speed_limit": speed_limit(variant, HIGHWAY_SPEED_LIMIT)})
         self.drivers = driver_settings(variant)
         self._ids: dict[int, int] = {}
 
@@ -201,8 +196,8 @@ class HighwaySimulator:
         sized traffic, larl's size-aware positions); the placement replay must match highway-env's."""
         if seed is None:
             raise ValueError("a traffic variant needs a seeded reset (its types and desired speeds derive from it)")
-        placed = initial_traffic(self.scenario, int(seed), self.variant)
-        replay = initial_traffic(self.scenario, int(seed), dataclasses.replace(self.variant, vehicle_types=()))
+        replay = highway_placement(self.scenario, int(seed), speed_limit(self.variant, HIGHWAY_SPEED_LIMIT))
+        placed = vary_traffic(replay, int(seed), self.variant)
         if len(placed) != len(road.vehicles) or any(
                 abs(v.position[0] - p.x) > 1e-6 or abs(v.speed - p.speed) > 1e-9
                 for v, p in zip(road.vehicles, replay, strict=False)):

@@ -30,7 +30,7 @@ from larl.config import (
     ScenarioConfig,
     expected_vehicle_gap,
 )
-from larl.variants import SPAWN_BUMPER_GAP, TrafficVariant
+from larl.variants import SPAWN_BUMPER_GAP, TrafficVariant, speed_limit
 
 IDM_DELTA_RANGE = (3.5, 4.5)  # highway-env's IDMVehicle.randomize_behavior draw (consumed, not used)
 
@@ -52,16 +52,19 @@ def placement_offset(speed: float, spacing: float, lanes: int) -> float:
 
 
 def initial_traffic(scenario: ScenarioConfig, seed: int, variant: TrafficVariant | None = None) -> list[PlacedVehicle]:
-    """The ego (first) and the ``scenario.vehicles_count`` background vehicles for ``seed``.
+    """The ego (first) and the ``scenario.vehicles_count`` background vehicles for ``seed``: highway-env's
+    placement (:func:`highway_placement`) under the variant's speed limit, then the variant's types
+    and desired speeds (:func:`vary_traffic`)."""
+    placed = highway_placement(scenario, seed, speed_limit(variant, HIGHWAY_SPEED_LIMIT))
+    return placed if variant is None else vary_traffic(placed, seed, variant)
 
-    A traffic ``variant`` scales the speed range with its speed limit (highway-env draws
-    U(0.7, 0.8) · limit), gives each background vehicle a type and a desired speed from streams of
-    their own, and, when some vehicles are not 5-m cars, moves vehicles forward along their lane
-    until consecutive bodies are ``SPAWN_BUMPER_GAP`` apart (:func:`spread_sized`)."""
+
+def highway_placement(scenario: ScenarioConfig, seed: int, limit: float = HIGHWAY_SPEED_LIMIT) -> list[PlacedVehicle]:
+    """highway-env's own draws for ``seed`` on lanes limited to ``limit`` [m/s] (it draws speeds from
+    U(0.7, 0.8) · limit): 5-m cars whose desired speed is their initial speed."""
     rng = np.random.default_rng(seed)
     lanes = scenario.lanes
     placed: list[PlacedVehicle] = []
-    limit = variant.road.speed_limit if variant is not None and variant.road.speed_limit else HIGHWAY_SPEED_LIMIT
     speed_range = tuple(v * limit / HIGHWAY_SPEED_LIMIT for v in INITIAL_SPEED_RANGE)
 
     def create_random(speed: float | None, spacing: float) -> PlacedVehicle:
@@ -79,14 +82,20 @@ def initial_traffic(scenario: ScenarioConfig, seed: int, variant: TrafficVariant
     for _ in range(scenario.vehicles_count):
         placed.append(create_random(None, 1.0 / scenario.vehicles_density))
         rng.uniform(*IDM_DELTA_RANGE)
-    if variant is None:
-        return placed
+    return placed
+
+
+def vary_traffic(placed: list[PlacedVehicle], seed: int, variant: TrafficVariant) -> list[PlacedVehicle]:
+    """``placed`` with each background vehicle's type and desired speed drawn from streams of their
+    own (capped at the speed limit), and, when some vehicles are not 5-m cars, vehicles moved forward
+    along their lane until consecutive bodies are ``SPAWN_BUMPER_GAP`` apart (:func:`spread_sized`)."""
+    limit = speed_limit(variant, HIGHWAY_SPEED_LIMIT)
     count = len(placed) - 1
     types, factors = variant.vehicle_type_draws(seed, count), variant.desired_speed_factors(seed, count)
-    placed[1:] = [dataclasses.replace(v, length=t.length, width=t.width, vehicle_type=t.name,
-                                      desired_speed=float(min(v.speed * f, limit)))
-                  for v, t, f in zip(placed[1:], types, factors, strict=True)]
-    return spread_sized(placed) if variant.sized else placed
+    varied = [placed[0], *(dataclasses.replace(v, length=t.length, width=t.width, vehicle_type=t.name,
+                                               desired_speed=float(min(v.speed * f, limit)))
+                           for v, t, f in zip(placed[1:], types, factors, strict=True))]
+    return spread_sized(varied) if variant.sized else varied
 
 
 def spread_sized(placed: list[PlacedVehicle], gap: float = SPAWN_BUMPER_GAP) -> list[PlacedVehicle]:

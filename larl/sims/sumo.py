@@ -62,7 +62,7 @@ from larl.sims.base import ControlLimits
 from larl.sims.placement import PlacedVehicle, initial_traffic
 from larl.sims.sumo_network import NetworkRequest, network_for
 from larl.state import Control, StepResult, TrafficState, VehicleState, lane_index
-from larl.variants import SumoDrivers, TrafficVariant
+from larl.variants import SumoDrivers, TrafficVariant, speed_limit
 from larl.vehicle_model import integrate
 
 EGO_ID = "ego"
@@ -135,7 +135,7 @@ def route_xml(traffic: list[PlacedVehicle], lanes: int, config: SumoConfig,
     departure above it: a vehicle that wants to be slower than it starts departs at its initial
     speed's factor, and :meth:`SumoSimulator.reset` lowers it after insertion)."""
     types = background_types(config, variant)
-    limit = variant.road.speed_limit if variant is not None and variant.road.speed_limit else config.lane_speed_limit
+    limit = speed_limit(variant, config.lane_speed_limit)
     route = f'<route id="r" edges={quoteattr(config.edge_id)}/>'
     rows = ["<routes>", *(f"    {_vtype(name, a)}" for name, a in types.items()), f"    {_ego_type()}", f"    {route}"]
     for index, vehicle in enumerate(traffic):
@@ -176,14 +176,10 @@ class SumoSimulator:
         self.config = config or SumoConfig()
         self.variant = variant
         if variant is not None:
-            variant.check_simulator("sumo")
-            if not math.isclose(variant.road.lane_width, scenario.lane_width):
-                raise ValueError(f"traffic variant {variant.name!r} has {variant.road.lane_width}-m lanes; the "
-                                 f"scenario {scenario.lane_width}-m (apply the variant to the scenario first)")
+            variant.check_scenario("sumo", scenario.lane_width)
         self.limits = ControlLimits.from_limits(control_limits)
-        speed_limit = variant.road.speed_limit if variant is not None and variant.road.speed_limit else None
         self.network = network_for(NetworkRequest(
-            scenario.lanes, scenario.lane_width, speed_limit or self.config.lane_speed_limit,
+            scenario.lanes, scenario.lane_width, speed_limit(variant, self.config.lane_speed_limit),
             self.config.road_length, self.config.edge_id))
         self.substeps = round(scenario.dt / self.config.step_length)
         step_ms = self.config.step_length * 1000.0
