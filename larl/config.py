@@ -347,7 +347,7 @@ class PlannerConfig:
 PLANNER_VARIANTS = ("slack", "less-slack", "hard")
 PLANNING_MODELS = ("bicycle-cog", "bicycle-rear")
 REWARDS = ("larl", "simple")
-SIMULATORS = ("highway", "sumo")
+SIMULATORS = ("highway", "sumo")  # the first is the paper's: cross-simulator tables compare the others with it
 
 
 def get_planner_config(variant: str = "slack", **overrides: object) -> PlannerConfig:

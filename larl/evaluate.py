@@ -103,8 +103,9 @@ def run_config(spec: RunSpec, checkpoint: dict | None = None) -> dict:
     return {**config, **labels, "hash": hashlib.sha256(canonical.encode()).hexdigest()[:16]}
 
 
-def track_file(out: Path, track: Track) -> Path:
-    return out / "tracks" / track.scenario / f"{track.index:03d}.json.gz"
+def track_file(out: Path, scenario: str, index: int) -> Path:
+    """Where a run directory ``out`` keeps track ``index`` of ``scenario``."""
+    return out / "tracks" / scenario / f"{index:03d}.json.gz"
 
 
 def prepare_out(out: Path, config: dict) -> None:
@@ -126,7 +127,7 @@ def prepare_out(out: Path, config: dict) -> None:
 
 def write_track(out: Path, result: dict) -> None:
     """Write one finished track atomically (a kill never leaves a half-written file)."""
-    path = track_file(out, Track(result["scenario"], result["index"], result["seed"]))
+    path = track_file(out, result["scenario"], result["index"])
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     with gzip.open(tmp, "wt") as f:
@@ -272,7 +273,7 @@ def jobs_for(tracks: list[Track], batch: int) -> list[list[Track]]:
 def run(spec: RunSpec, tracks: list[Track], out: Path, workers: int, batch: int, backend: str = "local",
         ray_address: str | None = None) -> None:
     """Drive the tracks not yet in ``out`` and write each as it finishes, with a progress bar."""
-    todo = [t for t in tracks if read_track(track_file(out, t)) is None]
+    todo = [t for t in tracks if read_track(track_file(out, t.scenario, t.index)) is None]
     print(f"{len(tracks)} tracks, {len(tracks) - len(todo)} already in {out}, running {len(todo)}")
     if not todo:
         return
@@ -409,11 +410,12 @@ def parse_args(argv: list[str] | None):
         parser.error(f"--compile applies to the language-model deciders only, not {args.decider}")
     if args.video is not None and len(args.scenario or []) != 1:
         parser.error("--video needs exactly one --scenario")
-    for name in args.scenario or []:
-        try:
-            get_scenario(name)
-        except ValueError as error:
-            parser.error(str(error))
+    try:
+        args.selected = select_tracks(args.protocol, args.scenario, args.tracks)
+    except ValueError as error:
+        parser.error(str(error))
+    if args.video is not None and not 0 <= args.video < len(args.selected):
+        parser.error(f"--video {args.video}: {args.scenario[0]} has tracks 0-{len(args.selected) - 1}")
     if args.variant is not None:
         try:
             load_variant(args.variant).check_simulator(args.sim)
@@ -452,13 +454,11 @@ def main(argv: list[str] | None = None):
                    checkpoint=str(args.checkpoint) if decider_info(args.decider).checkpoint else None,
                    compile=args.compile, offroad_fails=not args.offroad_ok,
                    variant=None if args.variant is None else str(args.variant))
-    tracks = select_tracks(args.protocol, args.scenario, args.tracks)
+    tracks = args.selected
     checkpoint = args.loaded_checkpoint
     if args.video is not None:
         from larl.render import write_video
 
-        if args.video >= len(tracks):
-            raise ValueError(f"--video {args.video}: the scenario has tracks 0-{len(tracks) - 1}")
         return write_video(spec, tracks[args.video], args.out or RUNS / "videos")
     config = run_config(spec, checkpoint)
     out = args.out or default_out(spec, args.protocol, args.scenario)

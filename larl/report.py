@@ -51,6 +51,7 @@ import pandas as pd  # noqa: E402
 
 from larl.before_after import BEFORE_FILE  # noqa: E402
 from larl.benchmarks.common import README  # noqa: E402
+from larl.config import SIMULATORS  # noqa: E402
 from larl.deciders import REGISTRY, decider_label  # noqa: E402
 from larl.evaluate import RUNS, read_run  # noqa: E402
 from larl.metrics import METRICS_VERSION, REVERSAL_WINDOW, summarise_tracks  # noqa: E402
@@ -58,6 +59,7 @@ from larl.paths import ROOT  # noqa: E402
 from larl.protocols import get_protocol  # noqa: E402
 from larl.readme import splice  # noqa: E402
 from larl.safety_suite import SAFETY_DIR  # noqa: E402
+from larl.sims import simulator_info  # noqa: E402
 from larl.site import build_site, site_size  # noqa: E402
 from larl.stats import mcnemar_exact, paired_difference  # noqa: E402
 from larl.tables import markdown_table  # noqa: E402
@@ -96,7 +98,8 @@ def method_label(config: dict) -> str:
 
 
 def load_tracks(runs: Path = RUNS, shortened: bool = False) -> pd.DataFrame:
-    """One row per finished track of every run: sim, method, scenario, index, and its metrics.
+    """One row per finished track of every run: sim, method, scenario, index, its run directory's name
+    (``run``), and its metrics.
 
     Runs with a ``--duration`` override are not the paper's protocol and are skipped unless
     ``shortened``."""
@@ -119,7 +122,7 @@ def load_tracks(runs: Path = RUNS, shortened: bool = False) -> pd.DataFrame:
                                  f"runs: {source[key].name} and {out.name}; remove one")
             source[key] = out
             rows.append({"sim": key[0], "method": key[1], "scenario": key[2], "index": key[3], "training_seed": seed,
-                         "traffic": traffic, **t["metrics"]})
+                         "traffic": traffic, "run": out.name, **t["metrics"]})
     return pd.DataFrame(rows)
 
 
@@ -146,20 +149,32 @@ def robustness_table(tracks: pd.DataFrame, scenarios: list[str]) -> pd.DataFrame
     return pd.DataFrame(rows)
 
 
+def simulator_pairs(g: pd.DataFrame, on: list[str]):
+    """(reference simulator, other simulator, their rows of ``g`` merged on ``on``) for each simulator
+    beside the paper's (the first of :data:`larl.config.SIMULATORS`) with rows in common; columns
+    ``<name>_<sim>`` for each of the two."""
+    reference, *others = [s for s in SIMULATORS if s in set(g["sim"])] or [None]
+    for other in others:
+        paired = g[g["sim"] == reference].merge(g[g["sim"] == other], on=on, suffixes=(f"_{reference}", f"_{other}"))
+        if not paired.empty:
+            yield reference, other, paired
+
+
+def _sim_label(sim: str) -> str:
+    return simulator_info(sim).label
+
+
 def robustness_cross_sim(tracks: pd.DataFrame, scenarios: list[str]) -> pd.DataFrame:
     """Per method and traffic (default included): S.R. in each simulator over the tracks run in both,
-    and SUMO's minus highway-env's."""
+    and the other simulator's minus the paper's."""
     t = tracks[tracks["scenario"].isin(scenarios)]
     rows = []
     for (method, traffic), g in t.groupby(["method", "traffic"]):
-        hw, su = g[g["sim"] == "highway"], g[g["sim"] == "sumo"]
-        paired = hw.merge(su, on=["scenario", "index"], suffixes=("_highway", "_sumo"))
-        if paired.empty:
-            continue
-        a, b = (100 * paired[f"success_{s}"].astype(bool).mean() for s in ("highway", "sumo"))
-        rows.append({"Method": method, "Traffic variant": traffic, "Paired tracks": len(paired),
-                     "S.R. highway-env [%]": f"{a:.1f}", "S.R. SUMO [%]": f"{b:.1f}", "SUMO − highway-env [pp]":
-                         f"{b - a:+.1f}"})
+        for ref, other, paired in simulator_pairs(g, ["scenario", "index"]):
+            a, b = (100 * paired[f"success_{s}"].astype(bool).mean() for s in (ref, other))
+            rows.append({"Method": method, "Traffic variant": traffic, "Paired tracks": len(paired),
+                         f"S.R. {_sim_label(ref)} [%]": f"{a:.1f}", f"S.R. {_sim_label(other)} [%]": f"{b:.1f}",
+                         f"{_sim_label(other)} − {_sim_label(ref)} [pp]": f"{b - a:+.1f}"})
     return pd.DataFrame(rows)
 
 
@@ -313,15 +328,15 @@ def cross_sim_table(tracks: pd.DataFrame) -> pd.DataFrame:
     simulator does not compare different seeds."""
     rows = []
     for (method, scenario), g in tracks.groupby(["method", "scenario"], sort=False):
-        common = set(g.loc[g["sim"] == "highway", "index"]) & set(g.loc[g["sim"] == "sumo", "index"])
-        if not common:
-            continue
-        by = {r.sim: r for r in summarise_tracks(g[g["index"].isin(common)], ["sim"]).itertuples()}
-        hw, su = by["highway"], by["sumo"]
-        rows.append({"Scenario": scenario, "Method": method, "Paired tracks": len(common),
-                     "S.R. highway-env [%] [95% CI]": _sr(hw), "S.R. SUMO [%] [95% CI]": _sr(su),
-                     "SUMO − highway-env [pp]": f"{su.success_rate - hw.success_rate:+.1f}",
-                     "Avg. Vel highway / SUMO [m/s]": f"{hw.avg_velocity:.1f} / {su.avg_velocity:.1f}"})
+        for ref, other, paired in simulator_pairs(g[["sim", "index"]], ["index"]):
+            common = g[g["index"].isin(paired["index"])]
+            by = {r.sim: r for r in summarise_tracks(common, ["sim"]).itertuples()}
+            a, b = by[ref], by[other]
+            ref_name, other_name = _sim_label(ref), _sim_label(other)
+            rows.append({"Scenario": scenario, "Method": method, "Paired tracks": len(paired),
+                         f"S.R. {ref_name} [%] [95% CI]": _sr(a), f"S.R. {other_name} [%] [95% CI]": _sr(b),
+                         f"{other_name} − {ref_name} [pp]": f"{b.success_rate - a.success_rate:+.1f}",
+                         f"Avg. Vel {ref_name} / {other_name} [m/s]": f"{a.avg_velocity:.1f} / {b.avg_velocity:.1f}"})
     return pd.DataFrame(rows)
 
 
@@ -526,7 +541,7 @@ def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, s
     for sim in dict.fromkeys(agg["sim"]):
         lines += _simulator_sections(sim, agg, tracks, out)
     (out / "report.md").write_text("\n".join(lines) + "\n")  # the site reads it
-    site = build_site(out, runs, shortened=shortened)
+    site = build_site(out, runs, tracks=every_seed)
     where = site.relative_to(ROOT) if site.is_relative_to(ROOT) else site
     lines += [f"Static site (tables, track viewer, failure gallery): `{where}/index.html` "
               f"({site_size(site) / 1e6:.1f} MB)."]

@@ -28,9 +28,10 @@ import shutil
 from pathlib import Path
 
 import markdown
+import pandas as pd
 
 from larl.config import LANE_WIDTH, get_scenario
-from larl.evaluate import RUNS, read_track
+from larl.evaluate import RUNS, read_track, track_file
 from larl.paths import RESULTS
 
 ASSETS = Path(__file__).resolve().parent / "site_assets"
@@ -89,48 +90,31 @@ def track_payload(track: dict, config: dict, key: str, method: str) -> dict:
             "plan": None if not steps.get("plan") else [p and p[1::2] for p in steps["plan"]]}
 
 
-def _runs(runs: Path, shortened: bool = False) -> list[tuple[Path, dict, str]]:
-    from larl.report import method_label
-
-    found = []
-    for config_file in sorted(Path(runs).glob("*/config.json")):
-        config = json.loads(config_file.read_text())
-        if (config.get("duration") is not None and not shortened) or config.get("traffic_variant"):
-            continue  # the viewer shows the paper's protocol runs in the default traffic (as the report)
-        found.append((config_file.parent, config, method_label(config)))
-    return found
-
-
-def select_tracks(runs: Path, shortened: bool = False) -> list[tuple[Path, dict, str]]:
-    """(track file, run config, method) of every track the site carries (see the module docstring)."""
+def select_tracks(tracks: pd.DataFrame, runs: Path) -> list[tuple[Path, dict, str]]:
+    """(track file, run config, method) of every track the site carries (see the module docstring), chosen
+    from ``tracks``, the report's rows of the finished tracks (:func:`larl.report.load_tracks`)."""
     chosen: set[tuple[str, int]] = set()  # (scenario, index) carried in every run that has it
-    everything = []
-    for out, config, method in _runs(runs, shortened):
-        for scenario_dir in sorted((out / "tracks").glob("*")):
-            files = sorted(scenario_dir.glob("*.json.gz"))
-            failed = []
-            for path in files:
-                track = read_track(path)
-                if track is None:
-                    continue
-                everything.append((path, config, method))
-                if not track["metrics"]["success"] and len(failed) < MAX_FAILED:
-                    failed.append(track["index"])
-            chosen.update((scenario_dir.name, index) for index in [*range(FIRST_TRACKS), *failed])
+    for (_, scenario), g in tracks.groupby(["run", "scenario"]):
+        failed = g.loc[~g["success"].astype(bool), "index"].sort_values().head(MAX_FAILED)
+        chosen.update((scenario, int(index)) for index in [*range(FIRST_TRACKS), *failed])
     # every run's track for a chosen (scenario, index): the other simulator and the other methods
-    return [(p, c, m) for p, c, m in everything if (p.parent.name, int(p.name.split(".")[0])) in chosen]
+    carried = tracks[[key in chosen for key in zip(tracks["scenario"], tracks["index"], strict=True)]]
+    carried = carried.sort_values(["run", "scenario", "index"])
+    configs = {run: json.loads((Path(runs) / run / "config.json").read_text()) for run in set(carried["run"])}
+    return [(track_file(Path(runs) / r.run, r.scenario, r.index), configs[r.run], r.method)
+            for r in carried.itertuples()]
 
 
 def track_key(config: dict, method: str, scenario: str, index: int) -> str:
     return re.sub(r"[^A-Za-z0-9.-]+", "_", f"{config['sim']}-{method}-{scenario}-{index:03d}")
 
 
-def write_data(runs: Path, out: Path, shortened: bool = False) -> list[dict]:
-    """``data/tracks/<key>.js`` per carried track and ``data/catalogue.js``; returns the catalogue."""
+def write_data(tracks: pd.DataFrame, runs: Path, out: Path) -> list[dict]:
+    """``data/tracks/<key>.js`` per carried track of ``tracks`` and ``data/catalogue.js``; returns the catalogue."""
     tracks_dir = out / "data" / "tracks"
     tracks_dir.mkdir(parents=True, exist_ok=True)
     catalogue = []
-    for path, config, method in select_tracks(runs, shortened):
+    for path, config, method in select_tracks(tracks, runs):
         track = read_track(path)
         key = track_key(config, method, track["scenario"], track["index"])
         payload = track_payload(track, config, key, method)
@@ -253,16 +237,22 @@ bumper gaps).</p>
 
 
 def build_site(report: Path = RESULTS / "report", runs: Path = RUNS, out: Path | None = None,
-               shortened: bool = False) -> Path:
-    """Write the site for the report in ``report`` and the runs in ``runs`` (``shortened``: runs with a
-    ``--duration`` override too, as the report's option); returns its directory."""
+               tracks: pd.DataFrame | None = None) -> Path:
+    """Write the site for the report in ``report`` and the runs in ``runs``; ``tracks``: the report's rows of the
+    tracks to show (default: the paper's protocol runs in the default traffic, as the report); returns its
+    directory."""
+    if tracks is None:
+        from larl.report import DEFAULT_TRAFFIC, load_tracks
+
+        tracks = load_tracks(runs)
+        tracks = tracks[tracks["traffic"] == DEFAULT_TRAFFIC]
     out = Path(out) if out is not None else Path(report) / "site"
     if out.exists():
         shutil.rmtree(out)  # nothing of an older site survives
     (out / "assets").mkdir(parents=True)
     for asset in ASSETS.iterdir():
         shutil.copy(asset, out / "assets" / asset.name)
-    write_data(runs, out, shortened)
+    write_data(tracks, runs, out)
     write_pages(Path(report), out)
     return out
 

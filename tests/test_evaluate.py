@@ -63,7 +63,11 @@ def test_bad_input_is_a_clear_error_and_overwrites_nothing(tmp_path, capsys):
         with pytest.raises(SystemExit):
             main([*bad, "--out", str(tmp_path / "x")])
     for bad, message in ((["--decider", "keep", "--scenario", "lane-7-density-1.0"], "unknown scenario 'lane-7"),
-                         (["--decider", "larl", "--checkpoint", str(tmp_path / "none.pt")], "no checkpoint at")):
+                         (["--decider", "larl", "--checkpoint", str(tmp_path / "none.pt")], "no checkpoint at"),
+                         (["--decider", "keep", "--scenario", "lane-3-density-1.0", "--tracks", "101"],
+                          "at most 100 tracks per scenario"),
+                         (["--decider", "keep", "--scenario", "lane-3-density-1.0", "--video", "100"],
+                          "--video 100: lane-3-density-1.0 has tracks 0-99")):
         capsys.readouterr()
         with pytest.raises(SystemExit) as exit_info:  # one argparse error line, exit status 2
             main([*bad, "--out", str(tmp_path / "x")])

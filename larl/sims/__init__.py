@@ -24,6 +24,7 @@ class SimulatorInfo:
     # traffic variant, what the variant resolves to in this simulator
     settings: Callable[[], dict | None]
     resolved: Callable[[TrafficVariant], dict]
+    label: str  # its name in tables and figures
 
 
 def _highway(scenario, control_limits, variant, **settings):
@@ -51,9 +52,10 @@ def _sumo_resolved(variant: TrafficVariant) -> dict:
 
 
 REGISTRY: dict[str, SimulatorInfo] = {
-    "highway": SimulatorInfo(_highway, one_per_process=False, settings=lambda: None, resolved=_highway_resolved),
+    "highway": SimulatorInfo(_highway, one_per_process=False, settings=lambda: None, resolved=_highway_resolved,
+                             label="highway-env"),
     "sumo": SimulatorInfo(_sumo, one_per_process=True, settings=lambda: dataclasses.asdict(SumoConfig()),
-                          resolved=_sumo_resolved),
+                          resolved=_sumo_resolved, label="SUMO"),
 }
 
 
