@@ -352,6 +352,24 @@ def summary_markdown(summary) -> list[str]:
 
 
 # ---------------------------------------------------------------------------------------- CLI
+def write_video(spec: RunSpec, track: Track, out_dir: Path) -> list[Path]:
+    """Drive ``track`` under ``spec`` and write its animation and snapshot strip (:mod:`larl.render`) into
+    ``out_dir``; returns both paths."""
+    from larl.render import write_track_pictures
+
+    results: list[dict] = []
+    driver = Driver(spec)
+    try:
+        driver.drive([track], results.append, record=True)
+    finally:
+        driver.close()
+    (result,) = results
+    stem = f"{spec.sim}__{spec.decider}__{track.scenario}__track{track.index:03d}"
+    paths = write_track_pictures(result["states"], result["plans"], out_dir, stem)
+    print(f"{'success' if result['metrics']['success'] else 'failure'}: {paths[0]}, {paths[1]}")
+    return paths
+
+
 def select_tracks(protocol: str | None, scenarios: list[str] | None, tracks: int | None) -> list[Track]:
     """The tracks of ``--protocol`` or of each ``--scenario`` (first ``tracks`` of each)."""
     if scenarios:
@@ -457,8 +475,6 @@ def main(argv: list[str] | None = None):
     tracks = args.selected
     checkpoint = args.loaded_checkpoint
     if args.video is not None:
-        from larl.render import write_video
-
         return write_video(spec, tracks[args.video], args.out or RUNS / "videos")
     config = run_config(spec, checkpoint)
     out = args.out or default_out(spec, args.protocol, args.scenario)

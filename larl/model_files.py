@@ -55,9 +55,25 @@ def load_tokenizer(model: str | None = None):
     """The prompt tokenizer (:class:`larl.policy.tokenizer.PromptTokenizer`) of the bundled SmolLM2
     (default) or of ``model`` (a local directory or a cached Hugging Face id)."""
     from larl.policy.tokenizer import PromptTokenizer
-    from larl.policy.weights import model_dir
 
     return PromptTokenizer.from_dir(tokenizer_dir() if model is None else model_dir(model))
+
+
+def model_dir(model: str | None = None) -> Path:
+    """The checkpoint directory: the converted SmolLM2 (default), a local directory, or a Hugging
+    Face id already in the local cache (never downloaded)."""
+    if model is None:
+        return converted_model_dir()
+    if Path(model).is_dir():
+        return Path(model)
+    from huggingface_hub import snapshot_download
+    from huggingface_hub.errors import LocalEntryNotFoundError
+
+    try:
+        return Path(snapshot_download(model, local_files_only=True))
+    except (LocalEntryNotFoundError, ValueError) as error:
+        raise FileNotFoundError(f"model {model!r} is not on this machine (larl never downloads weights); "
+                                "leave --model unset for the bundled SmolLM2, or pass a local directory") from error
 
 
 def converted_model_dir(cache: Path | None = None) -> Path:

@@ -20,3 +20,4 @@ SUMO_SCENARIOS = DATA / "sumo_scenarios"
 EVAL = DATA / "eval"
 VARIANTS = EVAL / "variants"
 RESULTS = (ROOT if CHECKOUT else Path.cwd()) / "eval" / "results"
+README = ROOT / "README.md"  # its generated blocks are rewritten by the benchmarks and the report

@@ -3,7 +3,8 @@
 :func:`draw_state` draws one state (lanes, vehicles, the ego highlighted, its planned MPC
 trajectory); :func:`snapshot_strip` stacks a few of them (the paper's snapshot figure);
 :func:`animate` writes a GIF (Pillow) or an MP4 (when ffmpeg is on the PATH) of a whole track;
-:func:`write_video` drives one evaluation track and writes both. Headless (matplotlib's Agg).
+:func:`write_track_pictures` writes both for a driven track (``python -m larl.evaluate --video``).
+Headless (matplotlib's Agg).
 """
 
 from __future__ import annotations
@@ -89,24 +90,12 @@ def animate(states: list[TrafficState], plans: list, path: Path, fps: int = 5) -
     return Path(path)
 
 
-def write_video(spec, track, out_dir: Path, suffix: str = ".gif") -> list[Path]:
-    """Drive ``track`` under ``spec`` (:class:`larl.evaluate.RunSpec`) and write its animation
-    and a six-panel snapshot strip into ``out_dir``; returns both paths."""
-    from larl.evaluate import Driver
-
-    results: list[dict] = []
-    driver = Driver(spec)
-    try:
-        driver.drive([track], results.append, record=True)
-    finally:
-        driver.close()
-    (result,) = results
-    states, plans = result["states"], result["plans"]
+def write_track_pictures(states: list[TrafficState], plans: list, out_dir: Path, stem: str,
+                         suffix: str = ".gif") -> list[Path]:
+    """A driven track's animation ``<stem><suffix>`` and six-panel snapshot strip ``<stem>.png`` in ``out_dir``;
+    returns both paths."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    stem = f"{spec.sim}__{spec.decider}__{track.scenario}__track{track.index:03d}"
     strip = snapshot_strip(states, plans, list(np.linspace(0, len(states) - 1, 6).round().astype(int)),
                            out_dir / f"{stem}.png")
-    movie = animate(states, plans, out_dir / f"{stem}{suffix}")
-    print(f"{'success' if result['metrics']['success'] else 'failure'}: {movie}, {strip}")
-    return [movie, strip]
+    return [animate(states, plans, out_dir / f"{stem}{suffix}"), strip]

@@ -50,12 +50,11 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from larl.before_after import BEFORE_FILE  # noqa: E402
-from larl.benchmarks.common import README  # noqa: E402
 from larl.config import SIMULATORS  # noqa: E402
 from larl.deciders import REGISTRY, decider_label  # noqa: E402
 from larl.evaluate import RUNS, read_run  # noqa: E402
 from larl.metrics import METRICS_VERSION, REVERSAL_WINDOW, summarise_tracks  # noqa: E402
-from larl.paths import ROOT  # noqa: E402
+from larl.paths import README, ROOT  # noqa: E402
 from larl.protocols import get_protocol  # noqa: E402
 from larl.readme import splice  # noqa: E402
 from larl.safety_suite import SAFETY_DIR  # noqa: E402

@@ -17,8 +17,9 @@ import numpy as np
 import torch
 
 from larl.config import ACTION_NAMES
+from larl.model_files import model_dir
 from larl.policy.actor_critic import LLMFeaturesExtractor, compile_frozen_layers
-from larl.policy.weights import load_weights, model_dir
+from larl.policy.weights import load_weights
 
 
 class ZeroShotDecider:

@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import torch
 
+from larl.model_files import model_dir
 from larl.policy.int4 import GROUP, grid_codes, int4_linear, pack_int4
 from larl.policy.llama import MATRICES, fused
-from larl.policy.weights import load_weights, model_dir
+from larl.policy.weights import load_weights
 from tests.conftest import on_grid
 
 

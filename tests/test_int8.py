@@ -6,9 +6,10 @@ from __future__ import annotations
 
 import torch
 
+from larl.model_files import model_dir
 from larl.policy.int8 import CODE_MAX, int8_linear, pack_int8
 from larl.policy.llama import MATRICES, fused
-from larl.policy.weights import load_weights, model_dir
+from larl.policy.weights import load_weights
 
 
 def test_codes_span_each_row_and_round_by_at_most_half_a_step():

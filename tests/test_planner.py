@@ -81,9 +81,9 @@ def test_barrier_signs_are_fixed_outside_the_solver():
     """No |·| reaches CasADi: the QP's constraints are affine in the decision variables."""
     import casadi as ca
 
-    z, p, f, g, *_ = build_qp(PlannerConfig())
-    assert ca.depends_on(ca.jacobian(g, z), z) is False
-    assert ca.is_quadratic(f, z)
+    qp = build_qp(PlannerConfig())
+    assert ca.depends_on(ca.jacobian(qp.g, qp.z), qp.z) is False
+    assert ca.is_quadratic(qp.f, qp.z)
 
 
 def test_reference_target_lane_persists_and_illegal_changes_are_flagged():

@@ -9,10 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from larl.paths import RESULTS, ROOT
+from larl.paths import README, RESULTS
 from larl.readme import splice
-
-README = ROOT / "README.md"
 
 
 def machine() -> str:

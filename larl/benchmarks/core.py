@@ -26,7 +26,7 @@ from larl.benchmarks.common import machine, summary_ms, write_report
 from larl.config import PlannerConfig
 from larl.env import LARLEnv
 from larl.evaluate import RunSpec, Track, prepare_out, read_run, run, run_config
-from larl.planner.mpc_dcbf import _quiet_stdout, _solver_options, build_qp
+from larl.planner.mpc_dcbf import build_qp, qp_solver
 
 
 def record_episodes(seeds: list[int]) -> tuple[list, list, dict[str, list[float]]]:
@@ -73,8 +73,7 @@ def time_ipopt_rebuilt(config: PlannerConfig, problems: list[dict]) -> tuple[lis
     opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"}
     for args in tqdm(problems, desc="Ipopt, rebuilt each step"):
         start = time.perf_counter()
-        z, p, f, g, *_ = build_qp(config)
-        solver = ca.nlpsol("ipopt_rebuilt", "ipopt", {"x": z, "p": p, "f": f, "g": g}, opts)
+        solver = ca.nlpsol("ipopt_rebuilt", "ipopt", build_qp(config).problem, opts)
         built = time.perf_counter()
         sol = solver(**{k: v for k, v in args.items() if k != "x0"})
         end = time.perf_counter()
@@ -103,15 +102,12 @@ def main() -> None:
 
     config = PlannerConfig()
     problems, states, timings = record_episodes(list(range(args.episodes)))
-    planner_problem = build_qp(config)
-    problem = dict(zip(("x", "p", "f", "g"), planner_problem[:4], strict=False))
+    qp = build_qp(config)
     results: dict[str, dict] = {}
     reference_u = None
     for name in ("daqp", "qpoases", "osqp"):
-        with _quiet_stdout():
-            solver = ca.qpsol(name, name, problem, {"error_on_fail": False,
-                                                    **_solver_options(PlannerConfig(solver=name))})
-            solver(**problems[0])
+        solver = qp_solver(qp, PlannerConfig(solver=name))
+        solver(**problems[0])
         times, us = time_solver(solver, problems)
         results[name] = summary_ms(times)
         if reference_u is None:

@@ -33,6 +33,7 @@ import os
 import sys
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -145,12 +146,28 @@ def _linearised_step(model: str, wheelbase: float, dt: float, substeps: int):
     return ca.Function("linearise", [xs, us], [a_bar, b_bar, c_bar])
 
 
-def build_qp(config: PlannerConfig):
-    """Symbolic condensed QP.
+class CondensedQP(NamedTuple):
+    """The symbolic condensed QP: min f(z; p) s.t. lbg ≤ g(z; p) ≤ ubg, lbz ≤ z ≤ ubz."""
 
-    Returns (z, p, f, g, lbg, ubg, lbz, ubz, states, layout): ``states`` is the (N+1)×4 SX
-    matrix of the predicted states as functions of (z, p); bounds are numpy arrays.
-    """
+    z: ca.SX  # decision variables (inputs per step, slacks)
+    p: ca.SX  # parameters (state, reference, linearisation, barrier slots)
+    f: ca.SX  # cost
+    g: ca.SX  # constraint rows: Δa, Δδ, v, ψ per step, then the barriers
+    lbg: np.ndarray
+    ubg: np.ndarray
+    lbz: np.ndarray
+    ubz: np.ndarray
+    states: ca.SX  # the (N+1)×4 predicted states as functions of (z, p)
+    layout: QPLayout
+
+    @property
+    def problem(self) -> dict:
+        """CasADi's problem dictionary (``qpsol``/``nlpsol``)."""
+        return {"x": self.z, "p": self.p, "f": self.f, "g": self.g}
+
+
+def build_qp(config: PlannerConfig) -> CondensedQP:
+    """The symbolic condensed QP of ``config`` (bounds as numpy arrays)."""
     n = config.horizon
     layout = QPLayout(n, config.n_leaders, config.n_lateral)
     z, p = ca.SX.sym("z", layout.n_z), ca.SX.sym("p", layout.n_p)
@@ -210,8 +227,7 @@ def build_qp(config: PlannerConfig):
         ubz[layout.u_index(k)] = (config.a_max, config.steer_max)
     lbz[layout.eps_index] = 0.0
     ubz[layout.eps_index] = 0.0 if config.variant == "hard" else np.inf
-    states = ca.horzcat(*xs).T
-    return z, p, cost, ca.vertcat(*g), np.array(lbg), np.array(ubg), lbz, ubz, states, layout
+    return CondensedQP(z, p, cost, ca.vertcat(*g), np.array(lbg), np.array(ubg), lbz, ubz, ca.horzcat(*xs).T, layout)
 
 
 # ---------------------------------------------------------------- obstacle selection
@@ -240,6 +256,15 @@ def lateral_candidates(state: TrafficState, config: PlannerConfig) -> list[Vehic
             if ego.half_extent_y + v.half_extent_y <= abs(v.y - ego.y) <= 1.5 * state.lane_width
             and abs(v.x - ego.x) <= roi_half_length(ego, v, config) + closing]
     return sorted(near, key=lambda v: (abs(v.x - ego.x), v.id))[:config.n_lateral]
+
+
+def qp_solver(qp: CondensedQP, config: PlannerConfig) -> ca.Function:
+    """A CasADi ``qpsol`` for ``qp`` with the solver ``config`` names, built and called once (silently:
+    qpOASES prints a licence banner on construction and first call)."""
+    with _quiet_stdout():
+        solver = ca.qpsol("mpc_dcbf", config.solver, qp.problem, {"error_on_fail": False, **_solver_options(config)})
+        solver(p=np.zeros(qp.layout.n_p), lbx=qp.lbz, ubx=qp.ubz, lbg=qp.lbg, ubg=qp.ubg)
+    return solver
 
 
 def _solver_options(config: PlannerConfig) -> dict:
@@ -280,14 +305,11 @@ class MPCDCBFPlanner:
 
     def __init__(self, config: PlannerConfig | None = None) -> None:
         self.config = config or PlannerConfig()
-        z, p, f, g, self._lbg, self._ubg, self._lbz, self._ubz, states, self.layout = build_qp(self.config)
-        self._problem = {"x": z, "p": p, "f": f, "g": g}
-        self._rollout = ca.Function("rollout", [z, p], [states])
+        qp = build_qp(self.config)
+        self._lbg, self._ubg, self._lbz, self._ubz, self.layout = qp.lbg, qp.ubg, qp.lbz, qp.ubz, qp.layout
+        self._rollout = ca.Function("rollout", [qp.z, qp.p], [qp.states])
         self._yaw_rows = np.arange(self.config.horizon) * 4 + 3  # rows of g: Δa, Δδ, v, ψ per step
-        with _quiet_stdout():  # qpOASES (selectable) prints a licence banner on construction and first call
-            self._solver = ca.qpsol("mpc_dcbf", self.config.solver, self._problem,
-                                    {"error_on_fail": False, **_solver_options(self.config)})
-            self._solver(p=np.zeros(self.layout.n_p), lbx=self._lbz, ubx=self._ubz, lbg=self._lbg, ubg=self._ubg)
+        self._solver = qp_solver(qp, self.config)
         self.reset()
 
     def reset(self) -> None:

@@ -22,10 +22,10 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
 from larl.config import COMPILED_WEIGHTS
-from larl.model_files import load_tokenizer
+from larl.model_files import load_tokenizer, model_dir
 from larl.policy.backbone import Backbone
 from larl.policy.llama import MATRICES, QUANTIZED
-from larl.policy.weights import load_weights, model_dir
+from larl.policy.weights import load_weights
 from larl.prompt import PromptTemplate
 from larl.state import decode
 

@@ -20,9 +20,10 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from larl.model_files import model_dir
 from larl.policy.llama import LlamaBlock, rms_norm, rotary_tables
 from larl.policy.suffix_cache import CachedSuffix, SuffixCache
-from larl.policy.weights import DecoderShape, load_weights, model_dir
+from larl.policy.weights import DecoderShape, load_weights
 
 DTYPES = {"bfloat16": torch.bfloat16, "float32": torch.float32}
 COMPILE_TOKENS = 32  # new tokens of the input the compiled pass is tuned on (a decision: ~20-60)

@@ -2,8 +2,7 @@
 
 Building the policy needs only ``config.json`` and the ``*.safetensors`` files: reading them with
 ``safetensors`` takes a fraction of a second, whereas constructing the ``transformers`` model
-first (and importing the library) costs seconds at every start. Nothing is downloaded: a model
-id must already be in the local Hugging Face cache.
+first (and importing the library) costs seconds at every start. Which directory: :func:`larl.model_files.model_dir`.
 """
 
 from __future__ import annotations
@@ -13,8 +12,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import torch
-
-from larl.model_files import converted_model_dir
 
 
 @dataclass(frozen=True)
@@ -39,23 +36,6 @@ class DecoderShape:
                    n_heads=config["num_attention_heads"], n_kv_heads=config["num_key_value_heads"],
                    head_dim=config.get("head_dim") or config["hidden_size"] // config["num_attention_heads"],
                    rms_norm_eps=config["rms_norm_eps"], rope_theta=float(rope))
-
-
-def model_dir(model: str | None = None) -> Path:
-    """The checkpoint directory: the converted SmolLM2 (default), a local directory, or a Hugging
-    Face id already in the local cache (never downloaded)."""
-    if model is None:
-        return converted_model_dir()
-    if Path(model).is_dir():
-        return Path(model)
-    from huggingface_hub import snapshot_download
-    from huggingface_hub.errors import LocalEntryNotFoundError
-
-    try:
-        return Path(snapshot_download(model, local_files_only=True))
-    except (LocalEntryNotFoundError, ValueError) as error:
-        raise FileNotFoundError(f"model {model!r} is not on this machine (larl never downloads weights); "
-                                "leave --model unset for the bundled SmolLM2, or pass a local directory") from error
 
 
 def load_weights(directory: Path) -> tuple[DecoderShape, dict[str, torch.Tensor]]:
