@@ -75,6 +75,7 @@ class LARLEnv(gym.Env):
         self._prev_accel = 0.0
         self.last_timing: dict[str, float] = {}  # wall times [s] of the last step; kept out of
         # ``info`` so that info stays deterministic for a seed (gymnasium's env checker)
+        self.timing_totals = {"planner": 0.0, "simulator": 0.0, "steps": 0}  # [s] since construction
 
     def _observe(self) -> np.ndarray:
         return encode(self.state, self.config.observation.max_vehicles)
@@ -111,6 +112,9 @@ class LARLEnv(gym.Env):
         result = self.sim.step(act.control)
         self.last_timing = {"planner": planned - start, "simulator": time.perf_counter() - planned,
                             "solve": act.solve_time}
+        for part in ("planner", "simulator"):
+            self.timing_totals[part] += self.last_timing[part]
+        self.timing_totals["steps"] += 1
         self.state = dataclasses.replace(result.state, target_lane=act.target_lane)
         self._steps += 1
         rewards, reward = self.reward(Transition(prev, self.state, result.collision, not result.offroad,

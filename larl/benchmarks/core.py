@@ -33,23 +33,16 @@ def record_episodes(seeds: list[int]) -> tuple[list, list, dict[str, list[float]
     """Drive random-policy episodes; return (QP arguments, states, per-step timings)."""
     env = LARLEnv("lane-4-density-2.0")
     problems, states, timings = [], [], {"planner": [], "simulator": [], "step": []}
-    original = env.actions.planner.plan
-
-    def recording_plan(state, ref):
-        args, _, _ = env.actions.planner.problem(state, ref)
-        problems.append({k: np.array(v) for k, v in args.items()})
-        states.append(state)
-        return original(state, ref)
-
-    env.actions.planner.plan = recording_plan
     rng = np.random.default_rng(0)
     for seed in tqdm(seeds, desc="episodes (random lateral policy)"):
         env.reset(seed=seed)
         done = False
         while not done:
+            states.append(env.state)
             start = time.perf_counter()
             _, _, terminated, truncated, _ = env.step(int(rng.choice(3, p=[0.15, 0.7, 0.15])))
             timings["step"].append(time.perf_counter() - start)
+            problems.append({k: np.array(v) for k, v in env.actions.planner.last_problem.items()})
             timings["planner"].append(env.last_timing["planner"])
             timings["simulator"].append(env.last_timing["simulator"])
             done = terminated or truncated

@@ -84,26 +84,20 @@ def timed_run(decider: str, tracks: list[Track], batch: int, duration: float,
     spec = RunSpec(sim="highway", decider=decider, checkpoint=str(DEFAULT_CHECKPOINT) if decider == "larl" else None,
                    planner="slack", duration=duration, compile=compile)
     driver = Driver(spec)
-    totals = {"simulator": 0.0, "planner": 0.0, "decisions": 0, "new_tokens": 0, "frozen_calls": 0}
-    for env in driver.envs_for(SCENARIO, batch):
-        def timed_step(action, env=env, step=env.step):
-            out = step(action)
-            totals["simulator"] += env.last_timing["simulator"]
-            totals["planner"] += env.last_timing["planner"]
-            totals["decisions"] += 1
-            return out
-        env.step = timed_step
+    totals = {"new_tokens": 0, "frozen_calls": 0}
+    envs = driver.envs_for(SCENARIO, batch)
     driver.drive(tracks[:1], lambda _: None)  # warm-up: model load, first solves (and batch-1 compilation)
     if batch > 1:  # and the batched path (for --compile: its graph's compilation)
-        env = driver.envs_for(SCENARIO, 1)[0]
-        driver.decider.decide(np.stack([env.reset(seed=0)[0]] * batch))
-    totals.update(simulator=0.0, planner=0.0, decisions=0)
+        driver.decider.decide(np.stack([envs[0].reset(seed=0)[0]] * batch))
+    before = [dict(env.timing_totals) for env in envs]
     if decider == "larl":
         count_new_tokens(driver.decider.policy.features_extractor.backbone, totals)
     start = time.perf_counter()
     for i in range(0, len(tracks), batch):
         driver.drive(tracks[i:i + batch], lambda _: None)
     totals["wall"] = time.perf_counter() - start
+    for key, part in (("simulator", "simulator"), ("planner", "planner"), ("decisions", "steps")):
+        totals[key] = sum(env.timing_totals[part] - was[part] for env, was in zip(envs, before, strict=True))
     if compile:  # for requirement()
         totals["backbone"] = driver.decider.policy.features_extractor.backbone
     driver.close()

@@ -109,7 +109,7 @@ class PlanDiagnostics:
 class _Solution:
     """One QP solve, before the planner keeps it."""
 
-    p: np.ndarray
+    args: dict  # the solver's arguments (p, bounds, primal warm start)
     z: np.ndarray
     lam_g: np.ndarray
     cost: float
@@ -317,6 +317,7 @@ class MPCDCBFPlanner:
         self._z: np.ndarray | None = None
         self._x_plan: np.ndarray | None = None
         self._lam_g: np.ndarray | None = None
+        self.last_problem: dict | None = None
         self.u_prev = np.zeros(NU)
         self._seen: dict[int, tuple[float, float]] = {}  # vehicle id → (time [s], vx [m/s]) last seen
         self._accel: dict[int, float] = {}  # vehicle id → estimated longitudinal acceleration [m/s²]
@@ -418,17 +419,16 @@ class MPCDCBFPlanner:
     def _solve(self, state: TrafficState, ref: Reference) -> _Solution:
         """Solve the QP for ``(state, ref)`` without changing the planner's warm start."""
         args, n_leaders, n_lateral = self.problem(state, ref)
-        if self._lam_g is not None:
-            args["lam_g0"] = self._lam_g
+        warm_duals = {} if self._lam_g is None else {"lam_g0": self._lam_g}
         start = time.perf_counter()
-        sol = self._solver(**args)
+        sol = self._solver(**args, **warm_duals)
         solve_time = time.perf_counter() - start
         stats = self._solver.stats()
         raw_status = stats.get("return_status", "unknown")
         status = _DAQP_STATUS.get(raw_status, str(raw_status)) if self.config.solver == "daqp" else str(raw_status)
         z = np.asarray(sol["x"]).ravel()
         solved = bool(stats.get("success", False)) and bool(np.all(np.isfinite(z)))
-        return _Solution(args["p"], z, np.asarray(sol["lam_g"]).ravel(), float(sol["f"]), status, solved,
+        return _Solution(args, z, np.asarray(sol["lam_g"]).ravel(), float(sol["f"]), status, solved,
                          solve_time, n_leaders, n_lateral)
 
     def plan(self, state: TrafficState, ref: Reference) -> Plan:
@@ -439,6 +439,7 @@ class MPCDCBFPlanner:
         aborted (``diagnostics.aborted``; the caller turns its reference around).
         """
         solution = self._solve(state, ref)
+        self.last_problem = solution.args  # the QP data of this step's reference (benchmarks replay it)
         aborted = False
         if ref.changing and (not solution.solved or solution.slack_lon > self.config.abort_slack_tol):
             back = Reference(target_lane=ref.origin_lane, y_ref=state.lane_center(ref.origin_lane),
@@ -452,7 +453,7 @@ class MPCDCBFPlanner:
 
     def _commit(self, state: TrafficState, solution: _Solution, aborted: bool) -> Plan:
         """Keep ``solution`` as the warm start of the next step; the plan it gives."""
-        x0 = solution.p[:NX]
+        x0 = solution.args["p"][:NX]
         if not solution.solved:
             self._z, self._lam_g = None, None
             control = self.fallback(state)
@@ -465,7 +466,7 @@ class MPCDCBFPlanner:
         self._z, self._lam_g = self._shifted(z), solution.lam_g
         u0 = z[self.layout.u_index(0)]
         self.u_prev = u0.copy()
-        trajectory = np.asarray(self._rollout(z, solution.p))
+        trajectory = np.asarray(self._rollout(z, solution.args["p"]))
         self._x_plan = trajectory
         diagnostics = PlanDiagnostics(solution.status, True, solution.slack_lon, solution.slack_lat,
                                       solution.solve_time, solution.cost, solution.n_leaders, solution.n_lateral,
