@@ -116,6 +116,7 @@ def get_scenario(name: str | ScenarioConfig, **overrides: object) -> ScenarioCon
 
 # --- highway-env's initial traffic (Vehicle.create_random; also placed this way in SUMO) ------
 HIGHWAY_SPEED_LIMIT = 30.0  # [m/s] highway-env's lane speed limit (highway-v0)
+HIGHWAY_ENV_MAX_SPEED = 40.0  # [m/s] highway-env's Vehicle.MAX_SPEED (its observation ranges; SUMO's ego maxSpeed)
 INITIAL_SPEED_RANGE = (0.7 * HIGHWAY_SPEED_LIMIT, 0.8 * HIGHWAY_SPEED_LIMIT)  # [m/s] create_random's
 EGO_INITIAL_SPEED = 25.0  # [m/s] highway-v0's ego
 EGO_SPACING = 2.0  # [-] highway-v0's ``ego_spacing``
@@ -139,6 +140,16 @@ SPAWN_ORACLE_HORIZON = 5.0
 # highway-env's and SUMO's lane keeping leave |vy| ≲ 0.1 m/s, their lane changes move at ~1-2 m/s
 CUT_IN_LATERAL_SPEED = 0.3
 
+# --- larl's gap-acceptance rule decider (larl/deciders.py, ``rule``) ------------------------------
+@dataclass(frozen=True)
+class RuleConfig:
+    """When to overtake and which gap to accept. All [choice]: a rule baseline of larl's own."""
+
+    lookahead: float = 40.0  # [m] bumper gap to the ego-lane leader that triggers an overtaking check
+    front_gap: float = 30.0  # [m] free space needed ahead in the target lane (centre to centre)
+    rear_gap: float = 15.0  # [m] free space needed behind in the target lane (centre to centre)
+
+
 # --- the paper's rule-based baselines (larl/so_dm.py, larl/drb_fsm.py) --------------------------
 @dataclass(frozen=True)
 class SODMConfig:
@@ -146,7 +157,7 @@ class SODMConfig:
     speed it lets the ego reach, a change needs a safe gap. All [choice]: the paper gives no values."""
 
     horizon: float = 100.0  # [m] the look-ahead over which a lane's leader counts (the prompt's range)
-    v_desired: float = 30.0  # [m/s] the speed it seeks: the speed limit
+    v_desired: float = HIGHWAY_SPEED_LIMIT  # [m/s] the speed it seeks
     min_gain: float = 2.0  # [m/s] a change must promise at least this much more speed (no dithering)
     front_time_gap: float = 1.0  # [s] the target lane's leader at least this far ahead at the ego's speed
     front_min_gap: float = 10.0  # [m] and at least this bumper gap
@@ -161,7 +172,7 @@ class DRBFSMConfig:
 
     lookahead: float = 50.0  # [m] a slower leader within this bumper gap makes it prepare a change
     speed_margin: float = 2.0  # [m/s] "slower": the leader drives this much below the ego and v_desired
-    v_desired: float = 30.0  # [m/s]
+    v_desired: float = HIGHWAY_SPEED_LIMIT  # [m/s]
     front_gap: float = 30.0  # [m] gap acceptance: the target lane's leader at least this bumper gap ahead
     rear_gap: float = 15.0  # [m] and its follower at least this bumper gap behind
     abort_rear_gap: float = 5.0  # [m] a follower closer than this during the change aborts it
@@ -243,6 +254,11 @@ class RewardConfig:
 
 
 # --- planner (Section IV-C, Table I) ---------------------------------------------------------
+# [choice] the lateral barrier's candidates: vehicles whose centre is within this many lane widths of
+# the ego's (the adjacent lanes, not the ones beyond)
+LATERAL_CANDIDATE_LANES = 1.5
+
+
 @dataclass(frozen=True)
 class PlannerConfig:
     variant: str = "slack"  # "slack" (paper), "less-slack" (ablation), "hard" (no slack)
@@ -295,7 +311,7 @@ class PlannerConfig:
     cut_in_horizon: float = 1.0  # [s]
     v_min: float = 0.0  # speed limits [m/s]
     v_max: float = 30.0
-    v_ref: float = 30.0  # reference speed [m/s]: the highway's speed limit
+    v_ref: float = HIGHWAY_SPEED_LIMIT  # reference speed [m/s]
     # [choice] yaw limit (part of X): 0.1 rad ≈ 3 m/s lateral speed at 30 m/s, a brisk but
     # ordinary lane change; widened per solve to |ψ_0| when the ego already exceeds it.
     yaw_max: float = 0.1  # [rad]

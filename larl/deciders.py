@@ -8,9 +8,9 @@ and the checkpoint checks use):
 - ``larl``: the LLM actor-critic from a checkpoint (greedy action, one batched model call);
 - ``keep``: always lane keep (the planner alone, car-following);
 - ``rule``: a gap-acceptance overtaking rule — when the leader in the ego's lane is within
-  ``RULE_LOOKAHEAD`` and slower than the ego, change to the adjacent lane (left first) whose
-  leader is farther than ``RULE_FRONT_GAP`` and whose follower is farther behind than
-  ``RULE_REAR_GAP``; otherwise keep. Lanes are occupied by bodies, not centres: a vehicle
+  ``RuleConfig.lookahead`` and slower than the ego, change to the adjacent lane (left first) whose
+  leader is farther than ``front_gap`` and whose follower is farther behind than ``rear_gap``
+  (:class:`larl.config.RuleConfig`); otherwise keep. Lanes are occupied by bodies, not centres: a vehicle
   straddling two lanes (changing) occupies both. A rule baseline in the spirit of the paper's FSM
   systems;
 - ``so-dm``, ``drb-fsm``: the paper's rule-based baselines (:mod:`larl.so_dm`, :mod:`larl.drb_fsm`),
@@ -30,15 +30,12 @@ from typing import Protocol
 
 import numpy as np
 
-from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT
+from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT, RuleConfig
 from larl.reward import longitudinal_gap_ttc
 from larl.state import TrafficState, decode
 
 LEGACY_METHOD = "ppo-llm"  # the method of checkpoints that predate recording it (LA-RL's)
 MAX_EPISODES = 4096  # episodes a decider with memory remembers at once (the oldest are forgotten first)
-RULE_LOOKAHEAD = 40.0  # [m] bumper gap to the ego-lane leader that triggers an overtaking check
-RULE_FRONT_GAP = 30.0  # [m] free space needed ahead in the target lane (centre to centre)
-RULE_REAR_GAP = 15.0  # [m] free space needed behind in the target lane (centre to centre)
 
 
 class Decider(Protocol):
@@ -85,23 +82,24 @@ class StateRuleDecider:
 
 class RuleDecider(StateRuleDecider):
     name = "rule"
+    config = RuleConfig()
 
-    @staticmethod
-    def action(state: TrafficState) -> int:
-        ego = state.ego
+    @classmethod
+    def action(cls, state: TrafficState) -> int:
+        ego, config = state.ego, cls.config
         lane = state.lane_of(ego.y)
         if state.changing:
             return ACTION_KEEP  # a change is under way: lane keep continues it
         leader = state.leader(lane, occupancy=True)
-        if leader is None or longitudinal_gap_ttc(ego, leader)[0] > RULE_LOOKAHEAD or leader.vx >= ego.vx:
+        if leader is None or longitudinal_gap_ttc(ego, leader)[0] > config.lookahead or leader.vx >= ego.vx:
             return ACTION_KEEP
         for action, target in ((ACTION_LEFT, lane - 1), (ACTION_RIGHT, lane + 1)):
             if not 0 <= target < state.lanes:
                 continue
             # a vehicle occupies every lane its body overlaps (a changing one, two)
             ahead, behind = state.leader(target, occupancy=True), state.follower(target, occupancy=True)
-            if (ahead is None or ahead.x - ego.x > RULE_FRONT_GAP) and \
-                    (behind is None or ego.x - behind.x > RULE_REAR_GAP):
+            if (ahead is None or ahead.x - ego.x > config.front_gap) and \
+                    (behind is None or ego.x - behind.x > config.rear_gap):
                 return action
         return ACTION_KEEP
 

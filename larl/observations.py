@@ -16,9 +16,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from larl.config import HIGHWAY_ENV_MAX_SPEED
 from larl.state import TrafficState, VehicleState
 
-MAX_SPEED = 40.0  # [m/s] highway-env's Vehicle.MAX_SPEED (its normalisation ranges derive from it)
+MAX_SPEED = HIGHWAY_ENV_MAX_SPEED  # [m/s] its normalisation ranges derive from it
 PERCEPTION_DISTANCE = 5.0 * MAX_SPEED  # [m] highway-env's AbstractEnv.PERCEPTION_DISTANCE
 OBSERVER_LENGTH = 5.0  # [m] Vehicle.LENGTH: "behind" is farther back than two of these
 NORMALISATION_LANE_WIDTH = 4.0  # [m] AbstractLane.DEFAULT_WIDTH, which highway-env's y range uses

@@ -20,7 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from larl.config import ACTION_NAMES, ObservationConfig
+from larl.config import ACTION_NAMES, CONTROL_STEP, HIGHWAY_SPEED_LIMIT, ObservationConfig
 from larl.planner.reference import is_legal
 from larl.reward import longitudinal_gap_ttc
 from larl.state import TrafficState, VehicleState
@@ -30,12 +30,12 @@ if TYPE_CHECKING:
 
 SYSTEM = "You are the decision module of an autonomous ego vehicle on a multi-lane highway."
 TASK_DEFINITION = (
-    "Task Definition: every 0.2 s choose the ego's next lateral action; a safety planner turns it into "
-    "acceleration and steering."
+    f"Task Definition: every {CONTROL_STEP:g} s choose the ego's next lateral action; a safety planner turns it "
+    "into acceleration and steering."
 )
 TRAFFIC_PREFERENCE = (
-    "Traffic Preference: drive close to 30 m/s, overtake slower vehicles, and change lanes when an adjacent "
-    "lane offers more space or speed."
+    f"Traffic Preference: drive close to {HIGHWAY_SPEED_LIMIT:g} m/s, overtake slower vehicles, and change lanes "
+    "when an adjacent lane offers more space or speed."
 )
 DECISION_CAUTIONS = (
     "Decision Cautions: do not change into a lane with a vehicle alongside or a close slower front vehicle; "

@@ -38,7 +38,7 @@ from typing import NamedTuple
 import casadi as ca
 import numpy as np
 
-from larl.config import PlannerConfig
+from larl.config import LATERAL_CANDIDATE_LANES, PlannerConfig
 from larl.planner.reference import Reference
 from larl.state import Control, TrafficState, VehicleState
 from larl.vehicle_model import derivative
@@ -68,6 +68,14 @@ class QPLayout:
     @property
     def eps_index(self) -> slice:
         return slice(self.n_z - 2, self.n_z)
+
+    # constraint rows g: per step k, (Δa, Δδ, v, ψ); then the barriers
+    STEP_ROWS = ("du_accel", "du_steer", "speed", "yaw")
+
+    @property
+    def yaw_rows(self) -> np.ndarray:
+        """Rows of g bounding the yaw ψ_k+1 (widened per solve)."""
+        return np.arange(self.horizon) * len(self.STEP_ROWS) + self.STEP_ROWS.index("yaw")
 
     # parameter vector: x0, u_prev, operating points, reference, leaders, lateral vehicles
     @property
@@ -191,7 +199,7 @@ def build_qp(config: PlannerConfig) -> CondensedQP:
         a_bar, b_bar, c_bar = linearise(parts["x_bar"][NX * k:NX * (k + 1)], parts["u_bar"][NU * k:NU * (k + 1)])
         x_next = a_bar @ xs[-1] + b_bar @ u + c_bar
         du = u - u_prev
-        g += [du, x_next[2], x_next[3]]  # input rate, speed limits, yaw limits (per-call bounds)
+        g += [du, x_next[2], x_next[3]]  # QPLayout.STEP_ROWS: input rate, speed limits, yaw limits (per call)
         lbg += [-rate[0], -rate[1], config.v_min, -config.yaw_max]
         ubg += [rate[0], rate[1], config.v_max, config.yaw_max]
         err = ca.vertcat(0, x_next[1:] - x_ref[1:])  # R_x has no weight on x
@@ -249,11 +257,11 @@ def longitudinal_distance(ego: VehicleState, other: VehicleState, config: Planne
 
 
 def lateral_candidates(state: TrafficState, config: PlannerConfig) -> list[VehicleState]:
-    """Vehicles beside the ego (bodies clear of each other laterally, within 1.5 lanes) that may
+    """Vehicles beside the ego (bodies clear of each other laterally, in the adjacent lanes) that may
     enter the region of interest within the horizon."""
     ego, closing = state.ego, config.horizon * config.dt * (config.v_max - config.v_min)
     near = [v for v in state.others
-            if ego.half_extent_y + v.half_extent_y <= abs(v.y - ego.y) <= 1.5 * state.lane_width
+            if ego.half_extent_y + v.half_extent_y <= abs(v.y - ego.y) <= LATERAL_CANDIDATE_LANES * state.lane_width
             and abs(v.x - ego.x) <= roi_half_length(ego, v, config) + closing]
     return sorted(near, key=lambda v: (abs(v.x - ego.x), v.id))[:config.n_lateral]
 
@@ -308,7 +316,7 @@ class MPCDCBFPlanner:
         qp = build_qp(self.config)
         self._lbg, self._ubg, self._lbz, self._ubz, self.layout = qp.lbg, qp.ubg, qp.lbz, qp.ubz, qp.layout
         self._rollout = ca.Function("rollout", [qp.z, qp.p], [qp.states])
-        self._yaw_rows = np.arange(self.config.horizon) * 4 + 3  # rows of g: Δa, Δδ, v, ψ per step
+        self._yaw_rows = self.layout.yaw_rows
         self._solver = qp_solver(qp, self.config)
         self.reset()
 

@@ -51,6 +51,7 @@ import numpy as np
 from larl.config import (
     EGO_MAX_ACCELERATION,
     EGO_MAX_DECELERATION,
+    HIGHWAY_ENV_MAX_SPEED,
     VEHICLE_LENGTH,
     VEHICLE_WIDTH,
     ScenarioConfig,
@@ -66,7 +67,7 @@ from larl.variants import SumoDrivers, TrafficVariant, speed_limit
 from larl.vehicle_model import integrate
 
 EGO_ID = "ego"
-EGO_MAX_SPEED = 40.0  # [m/s] highway-env's Vehicle.MAX_SPEED
+EGO_MAX_SPEED = HIGHWAY_ENV_MAX_SPEED  # [m/s] as highway-env's ego
 
 _owner: weakref.ref | None = None  # the SumoSimulator holding this process's libsumo simulation
 
