@@ -13,9 +13,17 @@ State ``(x, y, v, ψ)`` [m, m, m/s, rad], input ``(a, δ)`` [m/s², rad].
 
 from __future__ import annotations
 
+import math
 from types import ModuleType
 
 import numpy as np
+
+
+def slip_angle(delta, lib: ModuleType = math):
+    """β = atan(tan δ / 2) [rad], the centre-of-mass bicycle's slip angle for steering δ [rad] (floats;
+    ``lib=numpy`` or ``lib=casadi`` for arrays and symbols)."""
+    atan = lib.arctan if lib is np else lib.atan
+    return atan(lib.tan(delta) / 2.0)
 
 
 def derivative(model: str, state, control, wheelbase: float, lib: ModuleType = np):
@@ -23,7 +31,7 @@ def derivative(model: str, state, control, wheelbase: float, lib: ModuleType = n
     _, _, v, psi = state[0], state[1], state[2], state[3]
     a, delta = control[0], control[1]
     if model == "bicycle-cog":
-        beta = lib.arctan(lib.tan(delta) / 2.0) if lib is np else lib.atan(lib.tan(delta) / 2.0)
+        beta = slip_angle(delta, lib)
         return (v * lib.cos(psi + beta), v * lib.sin(psi + beta), a, v * lib.sin(beta) / (wheelbase / 2.0))
     if model == "bicycle-rear":
         return (v * lib.cos(psi), v * lib.sin(psi), a, v * lib.tan(delta) / wheelbase)

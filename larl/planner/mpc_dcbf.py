@@ -41,7 +41,7 @@ import numpy as np
 from larl.config import LATERAL_CANDIDATE_LANES, PlannerConfig
 from larl.planner.reference import Reference
 from larl.state import Control, TrafficState, VehicleState
-from larl.vehicle_model import derivative
+from larl.vehicle_model import derivative, slip_angle
 
 NX, NU = 4, 2  # state (x, y, v, ψ), input (a, δ)
 
@@ -491,7 +491,7 @@ class MPCDCBFPlanner:
         step = cfg.steer_rate_max * cfg.dt
         while steering * yaw >= 0 and steering != 0.0:  # steering still turns the ego further out
             steering -= math.copysign(min(step, abs(steering)), steering)  # the next control's ramp
-            yaw += speed * math.sin(math.atan(math.tan(steering) / 2.0)) / (cfg.wheelbase / 2.0) * cfg.dt
+            yaw += speed * math.sin(slip_angle(steering)) / (cfg.wheelbase / 2.0) * cfg.dt
         return yaw
 
     def fallback(self, state: TrafficState) -> Control:

@@ -45,6 +45,7 @@ from larl.sims.base import ControlLimits
 from larl.sims.placement import highway_placement, vary_traffic
 from larl.state import Control, StepResult, TrafficState, VehicleState, lane_index
 from larl.variants import HighwayDrivers, TrafficVariant, speed_limit
+from larl.vehicle_model import slip_angle
 
 # HighwayDrivers field → highway-env IDMVehicle attribute
 IDM_ATTRIBUTES = {"time_wanted": "TIME_WANTED", "delta": "DELTA", "politeness": "POLITENESS",
@@ -262,7 +263,7 @@ class HighwaySimulator:
     # ------------------------------------------------------------------ conversion
     def _vehicle_state(self, vehicle) -> VehicleState:
         steering = float(getattr(vehicle, "action", {}).get("steering", 0.0))
-        direction = vehicle.heading + math.atan(0.5 * math.tan(steering))
+        direction = vehicle.heading + slip_angle(steering)
         if id(vehicle) not in self._ids:
             self._ids[id(vehicle)] = len(self._ids)
         return VehicleState(

@@ -64,7 +64,7 @@ from larl.sims.placement import PlacedVehicle, initial_traffic
 from larl.sims.sumo_network import NetworkRequest, network_for
 from larl.state import Control, StepResult, TrafficState, VehicleState, lane_index
 from larl.variants import SumoDrivers, TrafficVariant, speed_limit
-from larl.vehicle_model import integrate
+from larl.vehicle_model import integrate, slip_angle
 
 EGO_ID = "ego"
 EGO_MAX_SPEED = HIGHWAY_ENV_MAX_SPEED  # [m/s] as highway-env's ego
@@ -330,7 +330,7 @@ class SumoSimulator:
 
     def _ego_state(self) -> VehicleState:
         x, y, speed, heading = (float(v) for v in self._ego)
-        direction = heading + math.atan(0.5 * math.tan(self._steering))
+        direction = heading + slip_angle(self._steering)
         lane = lane_index(y, self.scenario.lane_width, self.scenario.lanes)
         return VehicleState(x=x, y=y, vx=speed * math.cos(direction), vy=speed * math.sin(direction),
                             heading=heading, lane=lane, length=VEHICLE_LENGTH, width=VEHICLE_WIDTH, id=0)
