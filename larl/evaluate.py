@@ -339,16 +339,14 @@ def summarise(tracks: list[dict]):
 
 
 def summary_markdown(summary) -> list[str]:
-    header = "| scenario | tracks | TTC S. | S.R. [%] | S.R. survivable [%] | Avg. Pro. [m] | Max. Pro. [m] | " \
-             "Avg. Vel [m/s] | Avg. Jerk [m/s³] | Avg. Acc. [m/s²] | Avg. L.C. | ctrl. eff. [s] |"
-    lines = [header, "|" + "---|" * 12]
-    for r in summary.itertuples():
-        lines.append(f"| {r.scenario} | {r.tracks} | {r.ttc_score:.2f} | {r.success_rate:.1f} | "
-                     f"{r.sr_survivable:.1f} ({r.survivable_tracks}) | "
-                     f"{r.avg_progress:.1f} | {r.max_progress:.1f} | {r.avg_velocity:.2f} | {r.avg_jerk:.3f} | "
-                     f"{r.avg_acceleration:.3f} | {round(r.avg_lane_changes)} ({r.avg_lane_changes:.2f}) | "
-                     f"{r.control_efficiency:.4f} |")
-    return lines
+    """A run's table: Table II's metrics per scenario (as the report's) and the seconds per decision."""
+    import pandas as pd
+
+    from larl.tables import markdown_table, metric_cells
+
+    return markdown_table(pd.DataFrame([{"Scenario": r.scenario, **metric_cells(r),
+                                         "Ctr. Eff. [s/decision]": f"{r.control_efficiency:.4f}"}
+                                        for r in summary.itertuples()]))
 
 
 # ---------------------------------------------------------------------------------------- CLI

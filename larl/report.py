@@ -61,7 +61,7 @@ from larl.safety_suite import SAFETY_DIR  # noqa: E402
 from larl.sims import simulator_info  # noqa: E402
 from larl.site import build_site, site_size  # noqa: E402
 from larl.stats import mcnemar_exact, paired_difference  # noqa: E402
-from larl.tables import markdown_table  # noqa: E402
+from larl.tables import markdown_table, metric_cells, round_mean, success_rate_cell  # noqa: E402
 from larl.taxonomy import CLASSES  # noqa: E402
 
 REPORT = RUNS.parent / "report"
@@ -135,7 +135,7 @@ def robustness_table(tracks: pd.DataFrame, scenarios: list[str]) -> pd.DataFrame
         paired = g.merge(base, on=["scenario", "index"], suffixes=("", "_default"))
         r = next(summarise_tracks(g, ["sim"]).itertuples())
         row = {"Simulator": sim, "Method": method, "Traffic variant": traffic, "Tracks": len(g),
-               "S.R. [%] [95% CI]": _sr(r), "S.R. survivable [%]": f"{r.sr_survivable:.1f}"}
+               "S.R. [%] [95% CI]": success_rate_cell(r), "S.R. survivable [%]": f"{r.sr_survivable:.1f}"}
         if len(paired):
             only_variant, only_default, p = mcnemar_exact(paired["success"].astype(bool).tolist(),
                                                           paired["success_default"].astype(bool).tolist())
@@ -237,14 +237,6 @@ def aggregate(tracks: pd.DataFrame) -> pd.DataFrame:
     return summarise_tracks(tracks, ["sim", "method", "scenario"])
 
 
-def _round_mean(x: float) -> str:
-    return f"{int(round(x))} ({x:.2f})"
-
-
-def _sr(r) -> str:
-    return f"{r.success_rate:.1f} [{r.sr_low:.0f}, {r.sr_high:.0f}]"
-
-
 def write_table(name: str, frame: pd.DataFrame, title: str, out: Path) -> list[str]:
     """Write ``frame`` as Markdown, CSV and LaTeX; return the Markdown lines (title first)."""
     out.mkdir(parents=True, exist_ok=True)
@@ -255,22 +247,10 @@ def write_table(name: str, frame: pd.DataFrame, title: str, out: Path) -> list[s
     return lines
 
 
-def _all_and_successful(all_tracks: float, successful: float, digits: int) -> str:
-    return f"{all_tracks:.{digits}f} / " + ("–" if np.isnan(successful) else f"{successful:.{digits}f}")
-
-
 def metric_rows(agg: pd.DataFrame, scenarios: list[str], labels: dict[str, str], column: str) -> pd.DataFrame:
     rows = []
     for r in agg[agg["scenario"].isin(scenarios)].itertuples():
-        rows.append({"Method": r.method, column: labels[r.scenario], "Tracks": r.tracks,
-                     "TTC S.": f"{r.ttc_score:.2f}", "S.R. [%] [95% CI]": _sr(r),
-                     "S.R. survivable [%] (tracks)": f"{r.sr_survivable:.1f} ({r.survivable_tracks})",
-                     "Avg. Pro. [m]": f"{r.avg_progress:.1f}", "Max. Pro. [m]": f"{r.max_progress:.1f}",
-                     "Avg. Vel [m/s] all / succ.": _all_and_successful(r.avg_velocity, r.avg_velocity_success, 2),
-                     "Avg. Jerk [m/s³] all / succ.": _all_and_successful(r.avg_jerk, r.avg_jerk_success, 3),
-                     "Avg. Acc. [m/s²] all / succ.": _all_and_successful(r.avg_acceleration,
-                                                                        r.avg_acceleration_success, 3),
-                     "Avg. L.C.": _round_mean(r.avg_lane_changes)})
+        rows.append({"Method": r.method, column: labels[r.scenario], **metric_cells(r)})
     frame = pd.DataFrame(rows)
     if frame.empty:
         return frame
@@ -333,7 +313,8 @@ def cross_sim_table(tracks: pd.DataFrame) -> pd.DataFrame:
             a, b = by[ref], by[other]
             ref_name, other_name = _sim_label(ref), _sim_label(other)
             rows.append({"Scenario": scenario, "Method": method, "Paired tracks": len(paired),
-                         f"S.R. {ref_name} [%] [95% CI]": _sr(a), f"S.R. {other_name} [%] [95% CI]": _sr(b),
+                         f"S.R. {ref_name} [%] [95% CI]": success_rate_cell(a),
+                         f"S.R. {other_name} [%] [95% CI]": success_rate_cell(b),
                          f"{other_name} − {ref_name} [pp]": f"{b.success_rate - a.success_rate:+.1f}",
                          f"Avg. Vel {ref_name} / {other_name} [m/s]": f"{a.avg_velocity:.1f} / {b.avg_velocity:.1f}"})
     return pd.DataFrame(rows)
@@ -473,8 +454,8 @@ def _shared_sections(every_traffic: pd.DataFrame, every_seed: pd.DataFrame, trac
 
 def intention_table(low: pd.DataFrame) -> pd.DataFrame:
     """Table IV layout from the low-density aggregate rows."""
-    return pd.DataFrame([{"Method": r.method, "Left L.C.": _round_mean(r.left_lc),
-                          "Right L.C.": _round_mean(r.right_lc), "Max. L.C.": r.max_lc,
+    return pd.DataFrame([{"Method": r.method, "Left L.C.": round_mean(r.left_lc),
+                          "Right L.C.": round_mean(r.right_lc), "Max. L.C.": r.max_lc,
                           f"Reversed ≤ {REVERSAL_WINDOW:g} s [% of L.C.]": f"{100 * r.reversed_share:.0f}",
                           "Lane keep [% of decisions]": f"{100 * r.keep_share:.0f}"} for r in low.itertuples()])
 
