@@ -69,7 +69,7 @@ def test_drb_fsm_prepares_waits_for_an_acceptable_gap_then_changes():
 
 def test_zero_shot_logits_are_the_language_models_next_token_logits():
     from larl.env import spaces
-    from larl.policy.backbone import load_model
+    from larl.policy.reference import load_model
     from larl.zero_shot import ZeroShotDecider
 
     env = LARLEnv("lane-3-density-1.0")

@@ -9,7 +9,9 @@ import torch
 from larl.checkpoint import load_checkpoint, save_checkpoint
 from larl.env import LARLEnv
 from larl.policy.actor_critic import LLMActorCriticPolicy, load_policy
-from larl.policy.backbone import Backbone, load_model, reference_features
+from larl.policy.backbone import Backbone
+from larl.policy.reference import load_model, reference_features
+from larl.policy.weights import DecoderShape
 from larl.state import encode
 from tests.conftest import scene, vehicle
 
@@ -222,3 +224,16 @@ def test_trainable_layers_keep_the_prefix_keys_values_until_their_weights_change
     assert recomputed.requires_grad and calls.count(prefix) == 3
     torch.testing.assert_close(after, recomputed.detach(), rtol=0, atol=1e-6)
     assert not torch.allclose(after, before)
+
+
+def test_a_llama_config_with_what_the_decoder_does_not_compute_is_refused():
+    config = {"model_type": "llama", "hidden_size": 576, "num_hidden_layers": 30, "num_attention_heads": 9,
+              "num_key_value_heads": 3, "rms_norm_eps": 1e-5, "rope_theta": 1e5, "rope_scaling": None,
+              "attention_bias": False, "mlp_bias": False, "hidden_act": "silu"}
+    assert DecoderShape.from_config(config).head_dim == 64
+    for key, value in (("rope_scaling", {"rope_type": "linear", "factor": 2.0}), ("attention_bias", True),
+                       ("mlp_bias", True), ("hidden_act", "gelu")):
+        with pytest.raises(ValueError, match=f"does not compute: {key}"):
+            DecoderShape.from_config({**config, key: value})
+    with pytest.raises(ValueError, match="Llama-architecture"):
+        DecoderShape.from_config({**config, "model_type": "mistral"})

@@ -9,7 +9,7 @@ from larl.checkpoint import load_checkpoint
 from larl.env import spaces
 from larl.paths import VARIANTS
 from larl.policy.actor_critic import load_policy
-from larl.policy.backbone import load_model
+from larl.policy.reference import load_model
 from larl.reward import LARL_COMPONENTS
 from larl.ship import ship
 from larl.train import main, parse_args, read_progress

@@ -45,8 +45,8 @@ from larl.config import ACTION_KEEP
 from larl.env import LARLEnv
 from larl.evaluate import DEFAULT_CHECKPOINT
 from larl.policy.actor_critic import LLMActorCriticPolicy
-from larl.policy.backbone import load_model, reference_features
 from larl.policy.llama import PARAMETERS
+from larl.policy.reference import load_model, reference_features
 from larl.state import decode
 
 PLAIN = "plain fp32, whole prompt (Hugging Face)"

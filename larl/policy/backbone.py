@@ -29,14 +29,6 @@ DTYPES = {"bfloat16": torch.bfloat16, "float32": torch.float32}
 COMPILE_TOKENS = 32  # new tokens of the input the compiled pass is tuned on (a decision: ~20-60)
 
 
-def load_model(model: str | None = None):
-    """The plain Hugging Face causal LM in fp32 (the reference path of tests and benchmarks; the
-    policy itself reads the weights with :func:`larl.policy.weights.load_weights`)."""
-    from transformers import AutoModelForCausalLM
-
-    return AutoModelForCausalLM.from_pretrained(model_dir(model), dtype=torch.float32, local_files_only=True)
-
-
 class Backbone(nn.Module):
     """Embedding + frozen decoder layers + trainable decoder layers + final norm."""
 
@@ -295,16 +287,3 @@ class Backbone(nn.Module):
     def from_pretrained(cls, model: str | None = None, **kwargs) -> Backbone:
         """The backbone of the bundled SmolLM2 (default) or of ``model`` (local directory or cached id)."""
         return cls(*load_weights(model_dir(model)), **kwargs)
-
-
-def reference_features(hf_model, tokenizer, prompts: list[str]) -> torch.Tensor:
-    """The plain path, for tests and benchmarks: full fp32 forward of each whole prompt through
-    the Hugging Face model, final hidden state (after the final norm) at the last token."""
-    features = []
-    with torch.no_grad():
-        for text in prompts:
-            ids = torch.tensor([tokenizer.encode(text)])
-            out = hf_model.model(input_ids=ids)
-            features.append(out.last_hidden_state[0, -1])
-    return torch.stack(features)
-

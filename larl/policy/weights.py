@@ -28,10 +28,20 @@ class DecoderShape:
 
     @classmethod
     def from_config(cls, config: dict) -> DecoderShape:
+        """The shape of a Llama ``config.json``; a feature larl's decoder (:mod:`larl.policy.llama`) does not
+        compute (rope scaling, attention or MLP biases, an activation other than SiLU) is an error, so another
+        Llama-family model never loads and silently computes something else."""
         rope = config.get("rope_theta") or config.get("rope_parameters", {}).get("rope_theta")
         if config.get("model_type") != "llama" or rope is None:
             raise ValueError(f"expected a Llama-architecture config (SmolLM2), got model_type "
                              f"{config.get('model_type')!r}")
+        rope_type = (config.get("rope_parameters") or {}).get("rope_type", "default")
+        unsupported = [name for name, present in (
+            ("rope_scaling", config.get("rope_scaling") is not None or rope_type != "default"),
+            ("attention_bias", bool(config.get("attention_bias"))), ("mlp_bias", bool(config.get("mlp_bias"))),
+            (f"hidden_act={config.get('hidden_act')}", config.get("hidden_act", "silu") != "silu")) if present]
+        if unsupported:
+            raise ValueError(f"this Llama config uses what larl's decoder does not compute: {', '.join(unsupported)}")
         return cls(hidden_size=config["hidden_size"], n_layers=config["num_hidden_layers"],
                    n_heads=config["num_attention_heads"], n_kv_heads=config["num_key_value_heads"],
                    head_dim=config.get("head_dim") or config["hidden_size"] // config["num_attention_heads"],
