@@ -10,29 +10,7 @@ import pytest
 import torch
 
 from larl.policy.backbone import Backbone
-from larl.policy.weights import DecoderShape
-from tests.conftest import on_grid
-
-SHAPE = DecoderShape(hidden_size=64, n_layers=3, n_heads=4, n_kv_heads=2, head_dim=16, rms_norm_eps=1e-5,
-                     rope_theta=10000.0)
-
-
-def small_llama_weights(vocab: int = 64) -> dict[str, torch.Tensor]:
-    generator = torch.Generator().manual_seed(0)
-
-    def randn(*size: int, scale: float = 0.1) -> torch.Tensor:
-        return torch.randn(*size, generator=generator) * scale
-
-    d, kv, mlp = SHAPE.hidden_size, SHAPE.n_kv_heads * SHAPE.head_dim, 2 * SHAPE.hidden_size
-    weights = {"model.embed_tokens.weight": randn(vocab, d, scale=1.0), "model.norm.weight": 1 + randn(d)}
-    for i in range(SHAPE.n_layers):
-        for name, size in (("input_layernorm", (d,)), ("post_attention_layernorm", (d,))):
-            weights[f"model.layers.{i}.{name}.weight"] = 1 + randn(*size)
-        for name, size in (("self_attn.q_proj", (d, d)), ("self_attn.k_proj", (kv, d)), ("self_attn.v_proj", (kv, d)),
-                           ("self_attn.o_proj", (d, d)), ("mlp.gate_proj", (mlp, d)), ("mlp.up_proj", (mlp, d)),
-                           ("mlp.down_proj", (d, mlp))):
-            weights[f"model.layers.{i}.{name}.weight"] = randn(*size)
-    return weights
+from tests.conftest import SHAPE, on_grid, small_llama_weights
 
 
 @pytest.mark.parametrize("bits", [8, 4, None], ids=["int8", "int4", "bf16"])

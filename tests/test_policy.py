@@ -13,7 +13,7 @@ from larl.policy.backbone import Backbone
 from larl.policy.reference import load_model, reference_features
 from larl.policy.weights import DecoderShape
 from larl.state import encode
-from tests.conftest import scene, vehicle
+from tests.conftest import SHAPE, scene, small_llama_weights, vehicle
 
 STATES = [
     scene(vehicle(100.0, 1, vx=24.6, vid=0), vehicle(137.0, 1, vx=22.2, vid=1), vehicle(80.0, 1, vid=2)),
@@ -203,8 +203,6 @@ def test_suffix_cache_keeps_the_most_recently_used_and_finds_the_longest_shared_
 
 
 def test_trainable_layers_keep_the_prefix_keys_values_until_their_weights_change():
-    from tests.test_compiled import SHAPE, small_llama_weights
-
     backbone = Backbone(SHAPE, small_llama_weights(), trainable_layers=2, frozen_dtype="float32")
     backbone.set_prefix(torch.arange(3, 23))
     hidden, last = backbone.frozen_forward(torch.tensor([[5, 6, 7, 8], [9, 10, 11, 0]])), torch.tensor([3, 2])
