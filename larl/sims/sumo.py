@@ -167,6 +167,14 @@ def scene_route_xml(scene: Scene, config: SumoConfig) -> str:
     return "\n".join(rows) + "\n"
 
 
+def _remove_vehicles(traci) -> None:
+    """Vehicles moved by moveToXY survive a load or a close in libsumo's registry and block the next
+    episode's vehicles of the same id: remove them (one step)."""
+    for vid in traci.vehicle.getIDList():
+        traci.vehicle.remove(vid)
+    traci.simulationStep()
+
+
 class SumoSimulator:
     """One SUMO episode at a time; see the module docstring for conventions."""
 
@@ -188,8 +196,7 @@ class SumoSimulator:
         if not (exact and math.isclose(step_ms, round(step_ms))):
             raise ValueError(f"SUMO step {self.config.step_length} s must be whole milliseconds and divide the "
                              f"control step {scenario.dt} s")
-        self._workdir = tempfile.TemporaryDirectory(prefix="larl-sumo-")
-        self._routes = Path(self._workdir.name) / "episode.rou.xml"
+        self._workdir: tempfile.TemporaryDirectory | None = None  # the episode's route file (made on reset)
         self._running = False
         self._ego = np.zeros(4)  # (x, y, v, ψ) in larl's axes
         self._steering = 0.0
@@ -204,7 +211,7 @@ class SumoSimulator:
             seed = int(np.random.SeedSequence().entropy % (2**31 - 1))
         traffic = initial_traffic(self.scenario, int(seed), self.variant)
         self._scene = None
-        self._routes.write_text(route_xml(traffic, self.scenario.lanes, self.config, self.variant))
+        self._write_routes(route_xml(traffic, self.scenario.lanes, self.config, self.variant))
         ego = traffic[0]
         state = self._start_episode(int(seed), len(traffic), (ego.x, ego.lane, ego.speed))
         limit = self.traci.lane.getMaxSpeed(f"{self.config.edge_id}_0")
@@ -219,7 +226,7 @@ class SumoSimulator:
             raise ValueError(f"scene {scene.name!r} needs {scene.lanes} lanes of {scene.lane_width} m; this SUMO "
                              f"simulator runs {self.scenario.lanes} of {self.scenario.lane_width} m")
         self._scene = scene
-        self._routes.write_text(scene_route_xml(scene, self.config))
+        self._write_routes(scene_route_xml(scene, self.config))
         state = self._start_episode(0, 1 + len(scene.actors), (scene.ego.x, scene.ego.lane, scene.ego.speed))
         for k in range(1, 1 + len(scene.actors)):
             self.traci.vehicle.setSpeedMode(str(k), 0)
@@ -229,7 +236,7 @@ class SumoSimulator:
 
     def _start_episode(self, seed: int, vehicles: int, ego: tuple[float, int, float]) -> TrafficState:
         """Load the written routes, check every vehicle is in, and take the ego (x [m], lane, speed)."""
-        args = ["-n", str(self.network), "-r", str(self._routes), "--seed", str(seed),
+        args = ["-n", str(self.network), "-r", str(self._routes()), "--seed", str(seed),
                 "--step-length", repr(self.config.step_length),
                 "--collision.mingap-factor", "0", "--collision.action", "warn", "--collision.check-junctions", "true",
                 "--time-to-teleport", "-1", "--lanechange.duration", repr(self.config.lane_change_duration),
@@ -273,22 +280,30 @@ class SumoSimulator:
                           collision_partner=None if partner is None else int(partner))
 
     def close(self) -> None:
+        """Release libsumo for another simulator of this process (reset() starts this one again); idempotent."""
         global _owner
         if self._running:
+            _remove_vehicles(self.traci)
             self.traci.close()
             self._running = False
             _owner = None
-        self._workdir.cleanup()
+        if self._workdir is not None:
+            self._workdir.cleanup()
+            self._workdir = None
 
     # ------------------------------------------------------------------ libsumo lifecycle
+    def _routes(self) -> Path:
+        if self._workdir is None:
+            self._workdir = tempfile.TemporaryDirectory(prefix="larl-sumo-")
+        return Path(self._workdir.name) / "episode.rou.xml"
+
+    def _write_routes(self, xml: str) -> None:
+        self._routes().write_text(xml)
+
     def _start(self, args: list[str]) -> None:
         global _owner
         if self._running:
-            # vehicles moved by moveToXY survive a load in libsumo's registry and block the next
-            # episode's vehicles of the same id: remove them (one step) first
-            for vid in self.traci.vehicle.getIDList():
-                self.traci.vehicle.remove(vid)
-            self.traci.simulationStep()
+            _remove_vehicles(self.traci)
             self.traci.load(args)
             return
         holder = _owner() if _owner is not None else None
@@ -296,6 +311,7 @@ class SumoSimulator:
             raise RuntimeError("libsumo runs one simulation per process and another SumoSimulator holds it; "
                                "close() that one first, or run this one in another process")
         if _owner is not None:  # its holder was garbage-collected without close()
+            _remove_vehicles(self.traci)
             self.traci.close()
         self.traci.start(["sumo", *args])
         self._running = True
