@@ -99,13 +99,20 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
                         ("prompt", PROMPT_VARIANTS)):
         if getattr(args, name) not in known:
             parser.error(f"unknown --{name} {getattr(args, name)!r}; known: {', '.join(known)}")
-    if not args.resume:
+    if args.resume:  # the run to continue: a missing or unreadable checkpoint fails here, before any writing
+        if not args.out:
+            parser.error("--resume needs --out pointing at the run to continue")
         try:
-            parse_scenarios(args.scenario)
-            if args.variant:
-                load_variant(args.variant).check_simulator(args.sim)
-        except ValueError as error:  # VariantError included
+            load_checkpoint(Path(args.out) / CHECKPOINT)
+        except (FileNotFoundError, ValueError) as error:
             parser.error(str(error))
+        return args
+    try:
+        parse_scenarios(args.scenario)
+        if args.variant:
+            load_variant(args.variant).check_simulator(args.sim)
+    except ValueError as error:  # VariantError included
+        parser.error(str(error))
     return args
 
 
@@ -275,8 +282,6 @@ def component_shares(row) -> list[str]:
 def resolve_run(args: TrainArgs) -> tuple[TrainArgs, Path, dict | None]:
     """The run directory and, with --resume, the saved args and checkpoint."""
     if args.resume:
-        if not args.out:
-            raise SystemExit("--resume needs --out pointing at the run to continue")
         out = Path(args.out)
         checkpoint = load_checkpoint(out / CHECKPOINT)
         saved = TrainArgs(**checkpoint["config"]["args"])

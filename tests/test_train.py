@@ -71,6 +71,8 @@ def test_training_runs_on_sumo_with_parallel_processes(tmp_path):
     (["--variant", str(VARIANTS / "imperfect-drivers.toml")], "the highway simulator cannot express them"),
     (["--variant", "no-such-variant.toml"], "no traffic-variant file at no-such-variant.toml"),
     (["--algo", "dqn-mlp", "--compile"], "--compile applies to a language model's frozen layers; dqn-mlp has none"),
+    (["--resume"], "--resume needs --out"),
+    (["--resume", "--out", "no-such-run"], "no checkpoint at no-such-run/checkpoints/last.pt"),
 ])
 def test_bad_arguments_are_one_error_line(argv, message, capsys):
     with pytest.raises(SystemExit) as exit_info:
