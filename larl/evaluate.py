@@ -270,6 +270,53 @@ def jobs_for(tracks: list[Track], batch: int) -> list[list[Track]]:
     return groups
 
 
+def _drive_on_ray(spec: RunSpec, jobs: list[list[Track]], record, ray_address: str | None) -> None:
+    import ray
+
+    ray.init(address=ray_address, ignore_reinit_error=True, log_to_driver=False)
+    try:
+        remote = ray.remote(_ray_job)
+        pending = [remote.remote(spec, job) for job in jobs]
+        while pending:
+            finished, pending = ray.wait(pending, num_returns=1)
+            for result in ray.get(finished[0]):
+                record(result)
+    finally:
+        ray.shutdown()  # a local instance stops; a cluster is only disconnected from
+
+
+def _drive_here(spec: RunSpec, jobs: list[list[Track]], record) -> None:
+    driver = Driver(spec)
+    try:
+        for job in jobs:
+            driver.drive(job, record)
+    finally:
+        driver.close()
+
+
+def _drive_in_processes(spec: RunSpec, jobs: list[list[Track]], record, workers: int) -> None:
+    """``workers`` spawned processes, the cores shared among them; results come back as each track ends."""
+    import multiprocessing
+
+    context = multiprocessing.get_context("spawn")
+    expected = sum(len(job) for job in jobs)
+    with context.Manager() as manager, context.Pool(workers, _worker_init,
+                                                      (max(1, (os.cpu_count() or 1) // workers),)) as pool:
+        queue = manager.Queue()
+        pending = pool.map_async(_worker_job, [(spec, job, queue) for job in jobs], chunksize=1)
+        done = 0
+        while done < expected:
+            if pending.ready() and queue.empty():
+                pending.get()  # re-raises a worker's error
+                break
+            try:
+                result = queue.get(timeout=1.0)
+            except Empty:
+                continue
+            record(result)
+            done += 1
+
+
 def run(spec: RunSpec, tracks: list[Track], out: Path, workers: int, batch: int, backend: str = "local",
         ray_address: str | None = None) -> None:
     """Drive the tracks not yet in ``out`` and write each as it finishes, with a progress bar."""
@@ -289,44 +336,11 @@ def run(spec: RunSpec, tracks: list[Track], out: Path, workers: int, batch: int,
         bar.set_postfix(success=f"{np.mean(outcomes):.0%}")
 
     if backend == "ray":
-        import ray
-
-        ray.init(address=ray_address, ignore_reinit_error=True, log_to_driver=False)
-        try:
-            remote = ray.remote(_ray_job)
-            pending = [remote.remote(spec, job) for job in jobs]
-            while pending:
-                finished, pending = ray.wait(pending, num_returns=1)
-                for result in ray.get(finished[0]):
-                    record(result)
-        finally:
-            ray.shutdown()  # a local instance stops; a cluster is only disconnected from
+        _drive_on_ray(spec, jobs, record, ray_address)
     elif workers == 1:
-        driver = Driver(spec)
-        try:
-            for job in jobs:
-                driver.drive(job, record)
-        finally:
-            driver.close()
+        _drive_here(spec, jobs, record)
     else:
-        import multiprocessing
-
-        context = multiprocessing.get_context("spawn")
-        with context.Manager() as manager, context.Pool(workers, _worker_init,
-                                                          (max(1, (os.cpu_count() or 1) // workers),)) as pool:
-            queue = manager.Queue()
-            pending = pool.map_async(_worker_job, [(spec, job, queue) for job in jobs], chunksize=1)
-            done = 0
-            while done < len(todo):
-                if pending.ready() and queue.empty():
-                    pending.get()  # re-raises a worker's error
-                    break
-                try:
-                    result = queue.get(timeout=1.0)
-                except Empty:
-                    continue
-                record(result)
-                done += 1
+        _drive_in_processes(spec, jobs, record, workers)
     bar.close()
 
 
