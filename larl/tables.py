@@ -24,9 +24,10 @@ def success_rate_cell(r) -> str:
     return f"{r.success_rate:.1f} [{r.sr_low:.0f}, {r.sr_high:.0f}]"
 
 
-def all_and_successful(all_tracks: float, successful: float, digits: int) -> str:
-    """A mean over all tracks / over the successful ones ("–" when none succeeded)."""
-    return f"{all_tracks:.{digits}f} / " + ("–" if math.isnan(successful) else f"{successful:.{digits}f}")
+def all_and_successful(name: str, unit: str, all_tracks: float, successful: float, digits: int) -> dict[str, str]:
+    """A mean over all tracks and over the successful ones ("–" when none succeeded), as two cells."""
+    return {f"{name}, all [{unit}]": f"{all_tracks:.{digits}f}",
+            f"{name}, successful [{unit}]": "–" if math.isnan(successful) else f"{successful:.{digits}f}"}
 
 
 def metric_cells(r) -> dict[str, object]:
@@ -34,7 +35,7 @@ def metric_cells(r) -> dict[str, object]:
     return {"Tracks": r.tracks, "TTC S.": f"{r.ttc_score:.2f}", "S.R. [%] [95% CI]": success_rate_cell(r),
             "S.R. survivable [%] (tracks)": f"{r.sr_survivable:.1f} ({r.survivable_tracks})",
             "Avg. Pro. [m]": f"{r.avg_progress:.1f}", "Max. Pro. [m]": f"{r.max_progress:.1f}",
-            "Avg. Vel [m/s] all / succ.": all_and_successful(r.avg_velocity, r.avg_velocity_success, 2),
-            "Avg. Jerk [m/s³] all / succ.": all_and_successful(r.avg_jerk, r.avg_jerk_success, 3),
-            "Avg. Acc. [m/s²] all / succ.": all_and_successful(r.avg_acceleration, r.avg_acceleration_success, 3),
+            **all_and_successful("Avg. Vel", "m/s", r.avg_velocity, r.avg_velocity_success, 2),
+            **all_and_successful("Avg. Jerk", "m/s³", r.avg_jerk, r.avg_jerk_success, 3),
+            **all_and_successful("Avg. Acc.", "m/s²", r.avg_acceleration, r.avg_acceleration_success, 3),
             "Avg. L.C.": round_mean(r.avg_lane_changes)}
