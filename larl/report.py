@@ -16,6 +16,8 @@ simulator, decider, planner variant and the checkpoint's training reward); for e
   highway-env's, where the paper measured them) its quoted LA-RL / DiLu / GRAD / Hybrid-Driving
   numbers (hatched, "quoted");
 - ``fig_success_steps_<sim>.png``: success steps per method and scenario (box plot);
+- ``paper_comparison``: every method and setting of the paper's Tables II-III (:mod:`larl.paper`, quoted)
+  beside larl's rows of the same method in each simulator (S.R. with CI, jerk, lane changes);
 - ``cross_sim``: success rate per scenario and method in highway-env and SUMO, the difference,
   and each rate's 95 % CI, over the tracks run in both (paired: the same seeds, the same initial
   traffic);
@@ -54,6 +56,7 @@ from larl.config import SIMULATORS  # noqa: E402
 from larl.deciders import REGISTRY, decider_label  # noqa: E402
 from larl.evaluate import RUNS, read_run  # noqa: E402
 from larl.metrics import METRICS_VERSION, REVERSAL_WINDOW, summarise_tracks  # noqa: E402
+from larl.paper import OTHER_EFFICIENCY, OTHER_SUCCESS, TABLE_RESULTS  # noqa: E402
 from larl.paths import README, ROOT  # noqa: E402
 from larl.protocols import get_protocol  # noqa: E402
 from larl.readme import splice  # noqa: E402
@@ -69,18 +72,12 @@ DEFAULT_TRAFFIC = "default"  # the traffic column of runs without a traffic vari
 SHORT_LABELS = {"Lane keep + MPC": "keep", "Rule (gap acceptance) + MPC": "rule"}
 DENSITY_LABELS = {"lane-3-density-1.0": "Low", "lane-3-density-2.0": "Medium", "lane-3-density-3.0": "High"}
 SETTING_LABELS = {"lane-4-density-2.0": "L4-D2.0", "lane-5-density-2.5": "L5-D2.5", "lane-5-density-3.0": "L5-D3.0"}
-# Numbers quoted from the paper (Fig. sr_group_2, its text, and Table V): not reproduced here.
-QUOTED_SUCCESS = {  # method -> {scenario: success rate [%]}
-    "LA-RL (paper)": {"lane-4-density-2.0": 97.5, "lane-5-density-2.5": 92.5, "lane-5-density-3.0": 80.0},
-    "Hybrid-Driving (paper)": {"lane-4-density-2.0": 80.0, "lane-5-density-2.5": 72.5, "lane-5-density-3.0": 45.0},
-    "DiLu (paper)": {"lane-4-density-2.0": 70.0, "lane-5-density-3.0": 35.0},
-    "GRAD (paper)": {"lane-5-density-3.0": 10.0},
-}
-QUOTED_EFFICIENCY = {  # (method, scenario) -> (avg driving time [s], control efficiency [s/decision])
-    ("DiLu (paper)", "lane-4-density-2.0"): (23.00, 14.33), ("ADRD (paper)", "lane-4-density-2.0"): (25.15, 1e-6),
-    ("DiLu (paper)", "lane-5-density-2.5"): (16.00, 12.42), ("ADRD (paper)", "lane-5-density-2.5"): (16.75, 1e-6),
-    ("DiLu (paper)", "lane-5-density-3.0"): (10.10, 12.67), ("ADRD (paper)", "lane-5-density-3.0"): (13.55, 1e-6),
-}
+
+
+def quoted_success() -> dict[str, dict[str, float]]:
+    """The paper's success rates [%] per scenario of LA-RL and of the methods larl does not run (hatched
+    bars beside ours in the paper's simulator's figure)."""
+    return {"LA-RL (paper)": {s: r.success_rate for s, r in TABLE_RESULTS[("larl", None)].items()}, **OTHER_SUCCESS}
 
 
 def method_label(config: dict) -> str:
@@ -261,7 +258,7 @@ def metric_rows(agg: pd.DataFrame, scenarios: list[str], labels: dict[str, str],
 def figures(agg: pd.DataFrame, tracks: pd.DataFrame, sim: str, out: Path) -> list[Path]:
     scenarios = [s for p in get_protocol("all") for s in p.scenarios if s in set(agg["scenario"])]
     methods = list(dict.fromkeys(agg["method"]))
-    quoted = {m: v for m, v in QUOTED_SUCCESS.items() if sim == "highway" and any(s in scenarios for s in v)}
+    quoted = {m: v for m, v in quoted_success().items() if sim == SIMULATORS[0] and any(s in scenarios for s in v)}
     series = methods + list(quoted)
     fig, ax = plt.subplots(figsize=(max(8, 1.4 * len(scenarios) + 4), 3.8))
     width = 0.8 / max(len(series), 1)
@@ -299,6 +296,32 @@ def figures(agg: pd.DataFrame, tracks: pd.DataFrame, sim: str, out: Path) -> lis
     fig.savefig(boxes, dpi=120)
     plt.close(fig)
     return [bars, boxes]
+
+
+def paper_comparison_table(agg: pd.DataFrame) -> pd.DataFrame:
+    """Each method and setting of the paper's Tables II-III (:mod:`larl.paper`) beside ours in each simulator:
+    S.R. with its 95 % CI (and whether the paper's lies inside it, in the paper's simulator), jerk over the
+    successful tracks, lane changes per track; "–" where larl has no run of it yet."""
+    labels = DENSITY_LABELS | SETTING_LABELS
+    rows = []
+    for (decider, tag), settings in TABLE_RESULTS.items():
+        method = REGISTRY[decider].label + (f" {tag}" if tag else "")
+        for scenario, paper in settings.items():
+            row = {"Method": method, "Setting": labels[scenario], "Paper S.R. [%]": f"{paper.success_rate:.1f}",
+                   "Paper jerk [m/s³]": f"{paper.jerk:.2f}", "Paper L.C.": f"{paper.lane_changes:.2f}"}
+            for sim in SIMULATORS:
+                name = _sim_label(sim)
+                r = next(agg[(agg["sim"] == sim) & (agg["method"] == method)
+                             & (agg["scenario"] == scenario)].itertuples(), None)
+                row[f"{name} S.R. [%] [95% CI]"] = "–" if r is None else success_rate_cell(r)
+                if sim == SIMULATORS[0]:
+                    row["Paper's S.R. in that CI"] = "–" if r is None else (
+                        "yes" if r.sr_low <= paper.success_rate <= r.sr_high else "no")
+                row[f"{name} jerk, successful [m/s³]"] = "–" if r is None or np.isnan(r.avg_jerk_success) else \
+                    f"{r.avg_jerk_success:.2f}"
+                row[f"{name} L.C."] = "–" if r is None else f"{r.avg_lane_changes:.2f}"
+            rows.append(row)
+    return pd.DataFrame(rows)
 
 
 def cross_sim_table(tracks: pd.DataFrame) -> pd.DataFrame:
@@ -426,6 +449,8 @@ def _shared_sections(every_traffic: pd.DataFrame, every_seed: pd.DataFrame, trac
     seeds = seeds_table(every_seed)
     if not seeds.empty:
         lines += write_table("training_seeds", seeds, "Across training seeds (the other tables: seed 0)", out) + [""]
+    lines += write_table("paper_comparison", paper_comparison_table(aggregate(tracks)),
+                         "The paper's reported rows (Tables II-III, quoted) beside larl's reproduced ones", out) + [""]
     cross = cross_sim_table(tracks)
     if not cross.empty:
         lines += write_table("cross_sim", cross, "Cross-simulator success rates (same seeds, same initial traffic)",
@@ -467,7 +492,7 @@ def efficiency_table(hard_rows: pd.DataFrame) -> pd.DataFrame:
             for r in hard_rows.itertuples()]
     rows += [{"Setting": SETTING_LABELS[s], "Method": f"{m}, quoted, not reproduced",
               "Avg. Dri. Time [s]": f"{d:.2f}", "Ctr. Eff. [s/decision]": "< 1e-6" if e < 1e-5 else f"{e:.2f}"}
-             for (m, s), (d, e) in QUOTED_EFFICIENCY.items()]
+             for (m, s), (d, e) in OTHER_EFFICIENCY.items()]
     return pd.DataFrame(rows).sort_values(["Setting", "Method"], kind="stable")
 
 

@@ -123,6 +123,9 @@ def test_video_and_report(tmp_path):
     assert (report / "fig_success_rate_highway.png").is_file() and (report / "fig_success_steps_sumo.png").is_file()
     assert any("Lane keep + MPC | 2 |" in line for line in lines)  # cross-simulator: the 2 tracks run in both
     assert any("quoted, not reproduced" in line for line in lines)
+    comparison = (report / "paper_comparison.md").read_text()  # the paper's rows, ours where run, "–" elsewhere
+    assert "| Lane keep" not in comparison and "| DQN (MLP) | Low | 67.0 |" in comparison
+    assert "| LA-RL | L5-D3.0 | 80.0 | 1.39 | 8.28 | – | – | – | – | – | – | – |" in comparison
     with pytest.raises(SystemExit, match="no evaluation runs"):
         build(tmp_path / "empty", tmp_path / "r2", readme=None)
     shutil.copytree(runs / "sumo__keep", runs / "sumo__keep__again")  # the same tracks of one method twice
