@@ -45,10 +45,16 @@ _ROWS = (
     ("larl", "less-slack", L4_D2, 90.0, 1.0609, 3.15), ("larl", "less-slack", L5_D25, 87.5, 1.1694, 5.93),
     ("larl", "less-slack", L5_D3, 77.5, 1.0910, 6.85),
 )
-# (decider, ablation tag or None) -> scenario -> PaperRow
-TABLE_RESULTS: dict[tuple[str, str | None], dict[str, PaperRow]] = {}
-for _decider, _tag, _scenario, *_values in _ROWS:
-    TABLE_RESULTS.setdefault((_decider, _tag), {})[_scenario] = PaperRow(*_values)
+
+
+def _by_method(rows) -> dict[tuple[str, str | None], dict[str, PaperRow]]:
+    table: dict[tuple[str, str | None], dict[str, PaperRow]] = {}
+    for decider, tag, scenario, *values in rows:
+        table.setdefault((decider, tag), {})[scenario] = PaperRow(*values)
+    return table
+
+
+TABLE_RESULTS = _by_method(_ROWS)  # (decider, ablation tag or None) -> scenario -> PaperRow
 
 OTHER_SUCCESS = {  # method -> {scenario: success rate [%]}
     "Hybrid-Driving (paper)": {L4_D2: 80.0, L5_D25: 72.5, L5_D3: 45.0},
