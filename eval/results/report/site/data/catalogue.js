@@ -322,6 +322,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-Lane_keep_MPC-lane-4-density-2.0-014.js"
 },
 {
+"key": "highway-Lane_keep_MPC-lane-4-density-2.0-017",
+"sim": "highway",
+"method": "Lane keep + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 17,
+"seed": 100017,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Lane_keep_MPC-lane-4-density-2.0-017.js"
+},
+{
 "key": "highway-Lane_keep_MPC-lane-4-density-2.0-026",
 "sim": "highway",
 "method": "Lane keep + MPC",
@@ -348,6 +362,34 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-4-density-2.0-027.js"
+},
+{
+"key": "highway-Lane_keep_MPC-lane-4-density-2.0-033",
+"sim": "highway",
+"method": "Lane keep + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 33,
+"seed": 100033,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Lane_keep_MPC-lane-4-density-2.0-033.js"
+},
+{
+"key": "highway-Lane_keep_MPC-lane-4-density-2.0-036",
+"sim": "highway",
+"method": "Lane keep + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 36,
+"seed": 100036,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Lane_keep_MPC-lane-4-density-2.0-036.js"
 },
 {
 "key": "highway-Lane_keep_MPC-lane-5-density-2.5-000",
@@ -448,6 +490,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-2.5-015.js"
 },
 {
+"key": "highway-Lane_keep_MPC-lane-5-density-2.5-027",
+"sim": "highway",
+"method": "Lane keep + MPC",
+"scenario": "lane-5-density-2.5",
+"index": 27,
+"seed": 100027,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-2.5-027.js"
+},
+{
 "key": "highway-Lane_keep_MPC-lane-5-density-3.0-000",
 "sim": "highway",
 "method": "Lane keep + MPC",
@@ -460,6 +516,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-3.0-000.js"
+},
+{
+"key": "highway-Lane_keep_MPC-lane-5-density-3.0-001",
+"sim": "highway",
+"method": "Lane keep + MPC",
+"scenario": "lane-5-density-3.0",
+"index": 1,
+"seed": 100001,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-3.0-001.js"
 },
 {
 "key": "highway-Lane_keep_MPC-lane-5-density-3.0-003",
@@ -854,6 +924,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-LA-RL-lane-4-density-2.0-014.js"
 },
 {
+"key": "highway-LA-RL-lane-4-density-2.0-017",
+"sim": "highway",
+"method": "LA-RL",
+"scenario": "lane-4-density-2.0",
+"index": 17,
+"seed": 100017,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-LA-RL-lane-4-density-2.0-017.js"
+},
+{
 "key": "highway-LA-RL-lane-4-density-2.0-026",
 "sim": "highway",
 "method": "LA-RL",
@@ -880,6 +964,34 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/highway-LA-RL-lane-4-density-2.0-027.js"
+},
+{
+"key": "highway-LA-RL-lane-4-density-2.0-033",
+"sim": "highway",
+"method": "LA-RL",
+"scenario": "lane-4-density-2.0",
+"index": 33,
+"seed": 100033,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-LA-RL-lane-4-density-2.0-033.js"
+},
+{
+"key": "highway-LA-RL-lane-4-density-2.0-036",
+"sim": "highway",
+"method": "LA-RL",
+"scenario": "lane-4-density-2.0",
+"index": 36,
+"seed": 100036,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-LA-RL-lane-4-density-2.0-036.js"
 },
 {
 "key": "highway-LA-RL-lane-5-density-2.5-000",
@@ -980,6 +1092,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-LA-RL-lane-5-density-2.5-015.js"
 },
 {
+"key": "highway-LA-RL-lane-5-density-2.5-027",
+"sim": "highway",
+"method": "LA-RL",
+"scenario": "lane-5-density-2.5",
+"index": 27,
+"seed": 100027,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-LA-RL-lane-5-density-2.5-027.js"
+},
+{
 "key": "highway-LA-RL-lane-5-density-3.0-000",
 "sim": "highway",
 "method": "LA-RL",
@@ -992,6 +1118,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/highway-LA-RL-lane-5-density-3.0-000.js"
+},
+{
+"key": "highway-LA-RL-lane-5-density-3.0-001",
+"sim": "highway",
+"method": "LA-RL",
+"scenario": "lane-5-density-3.0",
+"index": 1,
+"seed": 100001,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-LA-RL-lane-5-density-3.0-001.js"
 },
 {
 "key": "highway-LA-RL-lane-5-density-3.0-003",
@@ -1062,6 +1202,356 @@ LARL.catalogue = [
 "failure_time": 0.2,
 "plan": false,
 "file": "data/tracks/highway-LA-RL-lane-5-density-3.0-009.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-4-density-2.0-000",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 0,
+"seed": 100000,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-4-density-2.0-000.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-4-density-2.0-001",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 1,
+"seed": 100001,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-4-density-2.0-001.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-4-density-2.0-004",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-4-density-2.0-004.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-4-density-2.0-010",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 10,
+"seed": 100010,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-4-density-2.0-010.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-4-density-2.0-014",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 14,
+"seed": 100014,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-4-density-2.0-014.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-4-density-2.0-017",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 17,
+"seed": 100017,
+"success": false,
+"failure_class": "ego rear-ended",
+"failure_step": 76,
+"failure_time": 15.4,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-4-density-2.0-017.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-4-density-2.0-026",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 26,
+"seed": 100026,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-4-density-2.0-026.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-4-density-2.0-027",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 27,
+"seed": 100027,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-4-density-2.0-027.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-4-density-2.0-033",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 33,
+"seed": 100033,
+"success": false,
+"failure_class": "ego rear-ended",
+"failure_step": 132,
+"failure_time": 26.6,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-4-density-2.0-033.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-4-density-2.0-036",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 36,
+"seed": 100036,
+"success": false,
+"failure_class": "side-swipe during an ego change",
+"failure_step": 87,
+"failure_time": 17.6,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-4-density-2.0-036.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-5-density-2.5-000",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-2.5",
+"index": 0,
+"seed": 100000,
+"success": false,
+"failure_class": "side-swipe during an ego change",
+"failure_step": 74,
+"failure_time": 15.0,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-5-density-2.5-000.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-5-density-2.5-003",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-2.5",
+"index": 3,
+"seed": 100003,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-5-density-2.5-003.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-5-density-2.5-004",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-2.5",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-5-density-2.5-004.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-5-density-2.5-008",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-2.5",
+"index": 8,
+"seed": 100008,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-5-density-2.5-008.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-5-density-2.5-009",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-2.5",
+"index": 9,
+"seed": 100009,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-5-density-2.5-009.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-5-density-2.5-010",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-2.5",
+"index": 10,
+"seed": 100010,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-5-density-2.5-010.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-5-density-2.5-015",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-2.5",
+"index": 15,
+"seed": 100015,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 4,
+"failure_time": 1.0,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-5-density-2.5-015.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-5-density-2.5-027",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-2.5",
+"index": 27,
+"seed": 100027,
+"success": false,
+"failure_class": "side-swipe during an ego change",
+"failure_step": 106,
+"failure_time": 21.4,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-5-density-2.5-027.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-5-density-3.0-000",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-3.0",
+"index": 0,
+"seed": 100000,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-5-density-3.0-000.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-5-density-3.0-001",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-3.0",
+"index": 1,
+"seed": 100001,
+"success": false,
+"failure_class": "side-swipe during an ego change",
+"failure_step": 23,
+"failure_time": 4.8,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-5-density-3.0-001.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-5-density-3.0-003",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-3.0",
+"index": 3,
+"seed": 100003,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-5-density-3.0-003.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-5-density-3.0-004",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-3.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-5-density-3.0-004.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-5-density-3.0-007",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-3.0",
+"index": 7,
+"seed": 100007,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-5-density-3.0-007.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-5-density-3.0-008",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-3.0",
+"index": 8,
+"seed": 100008,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 1,
+"failure_time": 0.4,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-5-density-3.0-008.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-5-density-3.0-009",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-3.0",
+"index": 9,
+"seed": 100009,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-5-density-3.0-009.js"
 },
 {
 "key": "highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-000",
@@ -1386,6 +1876,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-014.js"
 },
 {
+"key": "highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-017",
+"sim": "highway",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 17,
+"seed": 100017,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-017.js"
+},
+{
 "key": "highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-026",
 "sim": "highway",
 "method": "Rule (gap acceptance) + MPC",
@@ -1412,6 +1916,34 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-027.js"
+},
+{
+"key": "highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-033",
+"sim": "highway",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 33,
+"seed": 100033,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-033.js"
+},
+{
+"key": "highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-036",
+"sim": "highway",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 36,
+"seed": 100036,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-036.js"
 },
 {
 "key": "highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-000",
@@ -1512,6 +2044,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-015.js"
 },
 {
+"key": "highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-027",
+"sim": "highway",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-5-density-2.5",
+"index": 27,
+"seed": 100027,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-027.js"
+},
+{
 "key": "highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-000",
 "sim": "highway",
 "method": "Rule (gap acceptance) + MPC",
@@ -1524,6 +2070,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-000.js"
+},
+{
+"key": "highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-001",
+"sim": "highway",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-5-density-3.0",
+"index": 1,
+"seed": 100001,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-001.js"
 },
 {
 "key": "highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-003",
@@ -1918,6 +2478,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-DRB-FSM_System-lane-4-density-2.0-014.js"
 },
 {
+"key": "sumo-DRB-FSM_System-lane-4-density-2.0-017",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-4-density-2.0",
+"index": 17,
+"seed": 100017,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-4-density-2.0-017.js"
+},
+{
 "key": "sumo-DRB-FSM_System-lane-4-density-2.0-026",
 "sim": "sumo",
 "method": "DRB-FSM System",
@@ -1944,6 +2518,34 @@ LARL.catalogue = [
 "failure_time": 0.2,
 "plan": true,
 "file": "data/tracks/sumo-DRB-FSM_System-lane-4-density-2.0-027.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-4-density-2.0-033",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-4-density-2.0",
+"index": 33,
+"seed": 100033,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-4-density-2.0-033.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-4-density-2.0-036",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-4-density-2.0",
+"index": 36,
+"seed": 100036,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-4-density-2.0-036.js"
 },
 {
 "key": "sumo-DRB-FSM_System-lane-5-density-2.5-000",
@@ -2044,6 +2646,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-DRB-FSM_System-lane-5-density-2.5-015.js"
 },
 {
+"key": "sumo-DRB-FSM_System-lane-5-density-2.5-027",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-5-density-2.5",
+"index": 27,
+"seed": 100027,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 7,
+"failure_time": 1.6,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-5-density-2.5-027.js"
+},
+{
 "key": "sumo-DRB-FSM_System-lane-5-density-3.0-000",
 "sim": "sumo",
 "method": "DRB-FSM System",
@@ -2056,6 +2672,20 @@ LARL.catalogue = [
 "failure_time": 0.2,
 "plan": true,
 "file": "data/tracks/sumo-DRB-FSM_System-lane-5-density-3.0-000.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-5-density-3.0-001",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-5-density-3.0",
+"index": 1,
+"seed": 100001,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-5-density-3.0-001.js"
 },
 {
 "key": "sumo-DRB-FSM_System-lane-5-density-3.0-003",
@@ -2450,6 +3080,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-4-density-2.0-014.js"
 },
 {
+"key": "sumo-Lane_keep_MPC-lane-4-density-2.0-017",
+"sim": "sumo",
+"method": "Lane keep + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 17,
+"seed": 100017,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Lane_keep_MPC-lane-4-density-2.0-017.js"
+},
+{
 "key": "sumo-Lane_keep_MPC-lane-4-density-2.0-026",
 "sim": "sumo",
 "method": "Lane keep + MPC",
@@ -2476,6 +3120,34 @@ LARL.catalogue = [
 "failure_time": 1.2,
 "plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-4-density-2.0-027.js"
+},
+{
+"key": "sumo-Lane_keep_MPC-lane-4-density-2.0-033",
+"sim": "sumo",
+"method": "Lane keep + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 33,
+"seed": 100033,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Lane_keep_MPC-lane-4-density-2.0-033.js"
+},
+{
+"key": "sumo-Lane_keep_MPC-lane-4-density-2.0-036",
+"sim": "sumo",
+"method": "Lane keep + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 36,
+"seed": 100036,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Lane_keep_MPC-lane-4-density-2.0-036.js"
 },
 {
 "key": "sumo-Lane_keep_MPC-lane-5-density-2.5-000",
@@ -2576,6 +3248,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-2.5-015.js"
 },
 {
+"key": "sumo-Lane_keep_MPC-lane-5-density-2.5-027",
+"sim": "sumo",
+"method": "Lane keep + MPC",
+"scenario": "lane-5-density-2.5",
+"index": 27,
+"seed": 100027,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-2.5-027.js"
+},
+{
 "key": "sumo-Lane_keep_MPC-lane-5-density-3.0-000",
 "sim": "sumo",
 "method": "Lane keep + MPC",
@@ -2588,6 +3274,20 @@ LARL.catalogue = [
 "failure_time": 1.4,
 "plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-3.0-000.js"
+},
+{
+"key": "sumo-Lane_keep_MPC-lane-5-density-3.0-001",
+"sim": "sumo",
+"method": "Lane keep + MPC",
+"scenario": "lane-5-density-3.0",
+"index": 1,
+"seed": 100001,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-3.0-001.js"
 },
 {
 "key": "sumo-Lane_keep_MPC-lane-5-density-3.0-003",
@@ -2982,6 +3682,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-LA-RL-lane-4-density-2.0-014.js"
 },
 {
+"key": "sumo-LA-RL-lane-4-density-2.0-017",
+"sim": "sumo",
+"method": "LA-RL",
+"scenario": "lane-4-density-2.0",
+"index": 17,
+"seed": 100017,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL-lane-4-density-2.0-017.js"
+},
+{
 "key": "sumo-LA-RL-lane-4-density-2.0-026",
 "sim": "sumo",
 "method": "LA-RL",
@@ -3008,6 +3722,34 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/sumo-LA-RL-lane-4-density-2.0-027.js"
+},
+{
+"key": "sumo-LA-RL-lane-4-density-2.0-033",
+"sim": "sumo",
+"method": "LA-RL",
+"scenario": "lane-4-density-2.0",
+"index": 33,
+"seed": 100033,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL-lane-4-density-2.0-033.js"
+},
+{
+"key": "sumo-LA-RL-lane-4-density-2.0-036",
+"sim": "sumo",
+"method": "LA-RL",
+"scenario": "lane-4-density-2.0",
+"index": 36,
+"seed": 100036,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL-lane-4-density-2.0-036.js"
 },
 {
 "key": "sumo-LA-RL-lane-5-density-2.5-000",
@@ -3108,6 +3850,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-LA-RL-lane-5-density-2.5-015.js"
 },
 {
+"key": "sumo-LA-RL-lane-5-density-2.5-027",
+"sim": "sumo",
+"method": "LA-RL",
+"scenario": "lane-5-density-2.5",
+"index": 27,
+"seed": 100027,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL-lane-5-density-2.5-027.js"
+},
+{
 "key": "sumo-LA-RL-lane-5-density-3.0-000",
 "sim": "sumo",
 "method": "LA-RL",
@@ -3120,6 +3876,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/sumo-LA-RL-lane-5-density-3.0-000.js"
+},
+{
+"key": "sumo-LA-RL-lane-5-density-3.0-001",
+"sim": "sumo",
+"method": "LA-RL",
+"scenario": "lane-5-density-3.0",
+"index": 1,
+"seed": 100001,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL-lane-5-density-3.0-001.js"
 },
 {
 "key": "sumo-LA-RL-lane-5-density-3.0-003",
@@ -3514,6 +4284,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-014.js"
 },
 {
+"key": "sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-017",
+"sim": "sumo",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 17,
+"seed": 100017,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-017.js"
+},
+{
 "key": "sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-026",
 "sim": "sumo",
 "method": "Rule (gap acceptance) + MPC",
@@ -3540,6 +4324,34 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-027.js"
+},
+{
+"key": "sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-033",
+"sim": "sumo",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 33,
+"seed": 100033,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-033.js"
+},
+{
+"key": "sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-036",
+"sim": "sumo",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 36,
+"seed": 100036,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-036.js"
 },
 {
 "key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-000",
@@ -3640,6 +4452,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-015.js"
 },
 {
+"key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-027",
+"sim": "sumo",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-5-density-2.5",
+"index": 27,
+"seed": 100027,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-027.js"
+},
+{
 "key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-000",
 "sim": "sumo",
 "method": "Rule (gap acceptance) + MPC",
@@ -3652,6 +4478,20 @@ LARL.catalogue = [
 "failure_time": 1.4,
 "plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-000.js"
+},
+{
+"key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-001",
+"sim": "sumo",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-5-density-3.0",
+"index": 1,
+"seed": 100001,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-001.js"
 },
 {
 "key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-003",
@@ -4046,6 +4886,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-SO-DM_System-lane-4-density-2.0-014.js"
 },
 {
+"key": "sumo-SO-DM_System-lane-4-density-2.0-017",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-4-density-2.0",
+"index": 17,
+"seed": 100017,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-4-density-2.0-017.js"
+},
+{
 "key": "sumo-SO-DM_System-lane-4-density-2.0-026",
 "sim": "sumo",
 "method": "SO-DM System",
@@ -4072,6 +4926,34 @@ LARL.catalogue = [
 "failure_time": 0.2,
 "plan": true,
 "file": "data/tracks/sumo-SO-DM_System-lane-4-density-2.0-027.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-4-density-2.0-033",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-4-density-2.0",
+"index": 33,
+"seed": 100033,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-4-density-2.0-033.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-4-density-2.0-036",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-4-density-2.0",
+"index": 36,
+"seed": 100036,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-4-density-2.0-036.js"
 },
 {
 "key": "sumo-SO-DM_System-lane-5-density-2.5-000",
@@ -4172,6 +5054,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-SO-DM_System-lane-5-density-2.5-015.js"
 },
 {
+"key": "sumo-SO-DM_System-lane-5-density-2.5-027",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-5-density-2.5",
+"index": 27,
+"seed": 100027,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 7,
+"failure_time": 1.6,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-5-density-2.5-027.js"
+},
+{
 "key": "sumo-SO-DM_System-lane-5-density-3.0-000",
 "sim": "sumo",
 "method": "SO-DM System",
@@ -4184,6 +5080,20 @@ LARL.catalogue = [
 "failure_time": 0.2,
 "plan": true,
 "file": "data/tracks/sumo-SO-DM_System-lane-5-density-3.0-000.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-5-density-3.0-001",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-5-density-3.0",
+"index": 1,
+"seed": 100001,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-5-density-3.0-001.js"
 },
 {
 "key": "sumo-SO-DM_System-lane-5-density-3.0-003",
