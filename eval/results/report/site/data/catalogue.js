@@ -280,6 +280,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-Lane_keep_MPC-lane-4-density-2.0-001.js"
 },
 {
+"key": "highway-Lane_keep_MPC-lane-4-density-2.0-002",
+"sim": "highway",
+"method": "Lane keep + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Lane_keep_MPC-lane-4-density-2.0-002.js"
+},
+{
 "key": "highway-Lane_keep_MPC-lane-4-density-2.0-004",
 "sim": "highway",
 "method": "Lane keep + MPC",
@@ -362,6 +376,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-4-density-2.0-027.js"
+},
+{
+"key": "highway-Lane_keep_MPC-lane-4-density-2.0-028",
+"sim": "highway",
+"method": "Lane keep + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 28,
+"seed": 100028,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Lane_keep_MPC-lane-4-density-2.0-028.js"
 },
 {
 "key": "highway-Lane_keep_MPC-lane-4-density-2.0-033",
@@ -882,6 +910,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-LA-RL-lane-4-density-2.0-001.js"
 },
 {
+"key": "highway-LA-RL-lane-4-density-2.0-002",
+"sim": "highway",
+"method": "LA-RL",
+"scenario": "lane-4-density-2.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-LA-RL-lane-4-density-2.0-002.js"
+},
+{
 "key": "highway-LA-RL-lane-4-density-2.0-004",
 "sim": "highway",
 "method": "LA-RL",
@@ -964,6 +1006,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/highway-LA-RL-lane-4-density-2.0-027.js"
+},
+{
+"key": "highway-LA-RL-lane-4-density-2.0-028",
+"sim": "highway",
+"method": "LA-RL",
+"scenario": "lane-4-density-2.0",
+"index": 28,
+"seed": 100028,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-LA-RL-lane-4-density-2.0-028.js"
 },
 {
 "key": "highway-LA-RL-lane-4-density-2.0-033",
@@ -1232,6 +1288,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-LA-RL_less-slack-lane-4-density-2.0-001.js"
 },
 {
+"key": "highway-LA-RL_less-slack-lane-4-density-2.0-002",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-4-density-2.0-002.js"
+},
+{
 "key": "highway-LA-RL_less-slack-lane-4-density-2.0-004",
 "sim": "highway",
 "method": "LA-RL less-slack",
@@ -1314,6 +1384,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/highway-LA-RL_less-slack-lane-4-density-2.0-027.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-4-density-2.0-028",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 28,
+"seed": 100028,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-4-density-2.0-028.js"
 },
 {
 "key": "highway-LA-RL_less-slack-lane-4-density-2.0-033",
@@ -1834,6 +1918,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-001.js"
 },
 {
+"key": "highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-002",
+"sim": "highway",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-002.js"
+},
+{
 "key": "highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-004",
 "sim": "highway",
 "method": "Rule (gap acceptance) + MPC",
@@ -1916,6 +2014,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-027.js"
+},
+{
+"key": "highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-028",
+"sim": "highway",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 28,
+"seed": 100028,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-028.js"
 },
 {
 "key": "highway-Rule_gap_acceptance_MPC-lane-4-density-2.0-033",
@@ -2436,6 +2548,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-DRB-FSM_System-lane-4-density-2.0-001.js"
 },
 {
+"key": "sumo-DRB-FSM_System-lane-4-density-2.0-002",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-4-density-2.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-4-density-2.0-002.js"
+},
+{
 "key": "sumo-DRB-FSM_System-lane-4-density-2.0-004",
 "sim": "sumo",
 "method": "DRB-FSM System",
@@ -2518,6 +2644,20 @@ LARL.catalogue = [
 "failure_time": 0.2,
 "plan": true,
 "file": "data/tracks/sumo-DRB-FSM_System-lane-4-density-2.0-027.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-4-density-2.0-028",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-4-density-2.0",
+"index": 28,
+"seed": 100028,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-4-density-2.0-028.js"
 },
 {
 "key": "sumo-DRB-FSM_System-lane-4-density-2.0-033",
@@ -3038,6 +3178,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-4-density-2.0-001.js"
 },
 {
+"key": "sumo-Lane_keep_MPC-lane-4-density-2.0-002",
+"sim": "sumo",
+"method": "Lane keep + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Lane_keep_MPC-lane-4-density-2.0-002.js"
+},
+{
 "key": "sumo-Lane_keep_MPC-lane-4-density-2.0-004",
 "sim": "sumo",
 "method": "Lane keep + MPC",
@@ -3120,6 +3274,20 @@ LARL.catalogue = [
 "failure_time": 1.2,
 "plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-4-density-2.0-027.js"
+},
+{
+"key": "sumo-Lane_keep_MPC-lane-4-density-2.0-028",
+"sim": "sumo",
+"method": "Lane keep + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 28,
+"seed": 100028,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Lane_keep_MPC-lane-4-density-2.0-028.js"
 },
 {
 "key": "sumo-Lane_keep_MPC-lane-4-density-2.0-033",
@@ -3640,6 +3808,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-LA-RL-lane-4-density-2.0-001.js"
 },
 {
+"key": "sumo-LA-RL-lane-4-density-2.0-002",
+"sim": "sumo",
+"method": "LA-RL",
+"scenario": "lane-4-density-2.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL-lane-4-density-2.0-002.js"
+},
+{
 "key": "sumo-LA-RL-lane-4-density-2.0-004",
 "sim": "sumo",
 "method": "LA-RL",
@@ -3722,6 +3904,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/sumo-LA-RL-lane-4-density-2.0-027.js"
+},
+{
+"key": "sumo-LA-RL-lane-4-density-2.0-028",
+"sim": "sumo",
+"method": "LA-RL",
+"scenario": "lane-4-density-2.0",
+"index": 28,
+"seed": 100028,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL-lane-4-density-2.0-028.js"
 },
 {
 "key": "sumo-LA-RL-lane-4-density-2.0-033",
@@ -3960,6 +4156,202 @@ LARL.catalogue = [
 "failure_time": 0.2,
 "plan": true,
 "file": "data/tracks/sumo-LA-RL-lane-5-density-3.0-009.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-4-density-2.0-000",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 0,
+"seed": 100000,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-4-density-2.0-000.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-4-density-2.0-001",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 1,
+"seed": 100001,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-4-density-2.0-001.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-4-density-2.0-002",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 2,
+"seed": 100002,
+"success": false,
+"failure_class": "side-swipe during an ego change",
+"failure_step": 18,
+"failure_time": 3.8,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-4-density-2.0-002.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-4-density-2.0-004",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-4-density-2.0-004.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-4-density-2.0-010",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 10,
+"seed": 100010,
+"success": false,
+"failure_class": "ego rear-ends its leader",
+"failure_step": 9,
+"failure_time": 2.0,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-4-density-2.0-010.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-4-density-2.0-014",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 14,
+"seed": 100014,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-4-density-2.0-014.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-4-density-2.0-017",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 17,
+"seed": 100017,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-4-density-2.0-017.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-4-density-2.0-026",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 26,
+"seed": 100026,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-4-density-2.0-026.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-4-density-2.0-027",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 27,
+"seed": 100027,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-4-density-2.0-027.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-4-density-2.0-028",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 28,
+"seed": 100028,
+"success": false,
+"failure_class": "side-swipe during an ego change",
+"failure_step": 44,
+"failure_time": 9.0,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-4-density-2.0-028.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-4-density-2.0-033",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 33,
+"seed": 100033,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-4-density-2.0-033.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-4-density-2.0-036",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-4-density-2.0",
+"index": 36,
+"seed": 100036,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-4-density-2.0-036.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-5-density-2.5-000",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-2.5",
+"index": 0,
+"seed": 100000,
+"success": false,
+"failure_class": "side-swipe during an ego change",
+"failure_step": 128,
+"failure_time": 25.8,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-5-density-2.5-000.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-5-density-2.5-003",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-2.5",
+"index": 3,
+"seed": 100003,
+"success": false,
+"failure_class": "side-swipe during an ego change",
+"failure_step": 66,
+"failure_time": 13.4,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-5-density-2.5-003.js"
 },
 {
 "key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-000",
@@ -4242,6 +4634,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-001.js"
 },
 {
+"key": "sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-002",
+"sim": "sumo",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-002.js"
+},
+{
 "key": "sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-004",
 "sim": "sumo",
 "method": "Rule (gap acceptance) + MPC",
@@ -4324,6 +4730,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-027.js"
+},
+{
+"key": "sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-028",
+"sim": "sumo",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-4-density-2.0",
+"index": 28,
+"seed": 100028,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-028.js"
 },
 {
 "key": "sumo-Rule_gap_acceptance_MPC-lane-4-density-2.0-033",
@@ -4844,6 +5264,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-SO-DM_System-lane-4-density-2.0-001.js"
 },
 {
+"key": "sumo-SO-DM_System-lane-4-density-2.0-002",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-4-density-2.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-4-density-2.0-002.js"
+},
+{
 "key": "sumo-SO-DM_System-lane-4-density-2.0-004",
 "sim": "sumo",
 "method": "SO-DM System",
@@ -4926,6 +5360,20 @@ LARL.catalogue = [
 "failure_time": 0.2,
 "plan": true,
 "file": "data/tracks/sumo-SO-DM_System-lane-4-density-2.0-027.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-4-density-2.0-028",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-4-density-2.0",
+"index": 28,
+"seed": 100028,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-4-density-2.0-028.js"
 },
 {
 "key": "sumo-SO-DM_System-lane-4-density-2.0-033",
