@@ -442,14 +442,15 @@ def taxonomy_table(tracks: pd.DataFrame, scenarios: list[str], dt: float = 0.2) 
     return pd.DataFrame(rows)
 
 
-def _shared_sections(every_traffic: pd.DataFrame, every_seed: pd.DataFrame, tracks: pd.DataFrame, runs: Path,
-                     out: Path) -> list[str]:
-    """The tables across simulators: training seeds, cross-simulator, safety suite, before/after, robustness."""
+def _shared_sections(every_traffic: pd.DataFrame, every_seed: pd.DataFrame, tracks: pd.DataFrame,
+                     agg: pd.DataFrame, runs: Path, out: Path) -> list[str]:
+    """The tables across simulators: training seeds, the paper comparison, cross-simulator, safety suite,
+    before/after, robustness."""
     lines = []
     seeds = seeds_table(every_seed)
     if not seeds.empty:
         lines += write_table("training_seeds", seeds, "Across training seeds (the other tables: seed 0)", out) + [""]
-    lines += write_table("paper_comparison", paper_comparison_table(aggregate(tracks)),
+    lines += write_table("paper_comparison", paper_comparison_table(agg),
                          "The paper's reported rows (Tables II-III, quoted) beside larl's reproduced ones", out) + [""]
     cross = cross_sim_table(tracks)
     if not cross.empty:
@@ -542,7 +543,7 @@ def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, s
         stale.unlink()  # a table the current runs no longer allow must not survive from older runs
     lines = ["Command: `make report` (`python -m larl.report`), from the runs in `eval/results/runs/` "
              "(each made by the `python -m larl.evaluate` command in its `summary.md`).", ""]
-    lines += _shared_sections(every_traffic, every_seed, tracks, runs, out)
+    lines += _shared_sections(every_traffic, every_seed, tracks, agg, runs, out)
     for sim in dict.fromkeys(agg["sim"]):
         lines += _simulator_sections(sim, agg, tracks, out)
     (out / "report.md").write_text("\n".join(lines) + "\n")  # the site reads it
