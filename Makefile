@@ -70,11 +70,12 @@ eval-ablation:  # LA-RL with the less-slack planner, and trained with the simple
 	$(PY) -m larl.report
 
 # the scripted safety suite (cut-in, lead braking, stationary, cut-out, long vehicles) for the planner-only
-# deciders in both simulators; SAFETY_DECIDERS="keep rule larl" adds LA-RL
+# deciders in both simulators; SAFETY_DECIDERS="keep rule larl" adds LA-RL (compiled, as in its protocol runs);
+# a stopped run resumes from eval/results/safety/<sim>__<decider>.partial.jsonl
 SAFETY_DECIDERS ?= $(RULE_DECIDERS)
 eval-safety:
 	for s in highway sumo; do for d in $(SAFETY_DECIDERS); do \
-		$(PY) -m larl.safety_suite --sim $$s --decider $$d || exit 1; done; done
+		$(PY) -m larl.safety_suite --sim $$s --decider $$d $$([ $$d = larl ] && echo --compile) || exit 1; done; done
 	$(PY) -m larl.report
 
 # every traffic variant in eval/variants/ on the challenging protocol: lane keep, the rule decider and LA-RL,

@@ -17,7 +17,8 @@ leaves and reveals a slower one (cut-out). A 5-Hz planner observes an event at t
 and sees a speed change after two, so it cannot do better than that.
 
 Results (one row per case: family, parameters, the oracle's verdict, collision, unsolvable
-steps, minimum bumper gap) go to ``eval/results/safety/<sim>__<decider>.csv``; ``make report``
+steps, minimum bumper gap) go to ``eval/results/safety/<sim>__<decider>.csv``, case by case into
+``<sim>__<decider>.partial.jsonl`` while it runs (a stopped run resumes from it); ``make report``
 tabulates them (:func:`larl.report.safety_table`).
 """
 
@@ -25,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -204,24 +206,43 @@ def run_case(env, decider, case: Case) -> dict:
 
 
 def run_suite(sim: str, decider_name: str, families: list[str] | None = None, checkpoint: Path | None = None,
-              compile: bool = False) -> pd.DataFrame:
-    """Every case of ``families`` in ``sim`` with the decider; one row per case."""
+              compile: bool = False, partial: Path | None = None) -> pd.DataFrame:
+    """Every case of ``families`` in ``sim`` with the decider; one row per case. With ``partial``,
+    each row is appended to that JSON-lines file as soon as its case ends, and the cases already in it are
+    not driven again (a stopped run resumes)."""
     from larl.deciders import decider_info, make_decider
     from larl.env import LARLEnv
 
     selected = cases(families)
+    done = pd.read_json(partial, lines=True) if partial is not None and partial.exists() else pd.DataFrame()
+    if len(done) and (set(done["sim"]) != {sim} or set(done["decider"]) != {decider_name}):
+        raise ValueError(f"{partial} holds another run ({', '.join(sorted(set(done['sim'])))} / "
+                         f"{', '.join(sorted(set(done['decider'])))}); remove it to start afresh")
+    finished = set(done["case"]) if len(done) else set()
+    todo = [case for case in selected if case.name not in finished]
+    if finished:
+        print(f"resuming from {partial}: {len(selected) - len(todo)} of {len(selected)} cases already driven")
     env = LARLEnv("lane-3-density-1.0", simulator=sim, planner=decider_info(decider_name).planner, vehicles_count=0,
                   duration=CASE_DURATION)
     decider = make_decider(decider_name, env.observation_space, env.action_space, checkpoint, compile=compile)
     rows = []
     try:
-        for case in tqdm(selected, desc=f"{decider_name} on {sim}", unit="case"):
-            rows.append({"sim": sim, "decider": decider_name, "family": case.family, "case": case.name,
-                         **dict(case.params), "oracle_avoidable": avoidable(case, env.config.planner),
-                         **run_case(env, decider, case)})
+        for case in tqdm(todo, desc=f"{decider_name} on {sim}", unit="case"):
+            row = {"sim": sim, "decider": decider_name, "family": case.family, "case": case.name,
+                   **dict(case.params), "oracle_avoidable": avoidable(case, env.config.planner),
+                   **run_case(env, decider, case)}
+            rows.append(row)
+            if partial is not None:
+                with partial.open("a") as f:  # one JSON line per case: the families' columns differ
+                    f.write(json.dumps(row, default=lambda value: value.item()) + "\n")
     finally:
         env.close()
-    return pd.DataFrame(rows)
+    driven = pd.DataFrame(rows)
+    if not finished:
+        return driven
+    order = {case.name: i for i, case in enumerate(selected)}
+    both = pd.concat([done[done["case"].isin(order)], driven], ignore_index=True)
+    return both.sort_values("case", key=lambda names: names.map(order)).reset_index(drop=True)
 
 
 def main(argv: list[str] | None = None) -> pd.DataFrame:
@@ -239,11 +260,16 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     for family in args.family or []:
         if family not in FAMILIES:
             parser.error(f"unknown case family {family!r}; known: {', '.join(FAMILIES)}")
-    rows = run_suite(args.sim, args.decider, args.family,
-                     args.checkpoint if decider_info(args.decider).checkpoint else None, args.compile)
     out = args.out or SAFETY_DIR / f"{args.sim}__{args.decider}.csv"
     out.parent.mkdir(parents=True, exist_ok=True)
+    partial = out.with_suffix(".partial.jsonl")
+    try:
+        rows = run_suite(args.sim, args.decider, args.family,
+                         args.checkpoint if decider_info(args.decider).checkpoint else None, args.compile, partial)
+    except ValueError as error:
+        parser.error(str(error))
     rows.to_csv(out, index=False)
+    partial.unlink(missing_ok=True)
     avoid = rows[rows["oracle_avoidable"]]
     print(f"{len(rows)} cases ({len(avoid)} avoidable in lane): collisions in avoidable cases "
           f"{int(avoid['collision'].sum())}, in unavoidable {int(rows[~rows['oracle_avoidable']]['collision'].sum())}"

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import pandas as pd
 import pytest
 
 from larl.config import PlannerConfig
 from larl.deciders import KeepDecider
 from larl.env import LARLEnv
-from larl.safety_suite import CASE_DURATION, avoidable, build_case, cases, run_case
+from larl.safety_suite import CASE_DURATION, avoidable, build_case, cases, run_case, run_suite
 from larl.scene import Actor, LaneChange, Scene, ScriptedMotion, SpeedChange
 
 
@@ -61,3 +62,16 @@ def test_both_simulators_realise_a_scene_and_lane_keep_stops_behind_a_braking_tr
         assert env.state.others[0].vx == pytest.approx(0.0, abs=1e-6)
     finally:
         env.close()
+
+
+def test_a_stopped_safety_suite_resumes_case_by_case_to_the_same_table(tmp_path):
+    partial = tmp_path / "highway__keep.partial.jsonl"
+    whole = run_suite("highway", "keep", ["stationary", "cut-out"], partial=partial)
+    assert len(whole) == len(cases(["stationary", "cut-out"]))
+    assert len(partial.read_text().splitlines()) == len(whole)  # one line per case, written as it ends
+    lines = partial.read_text().splitlines()
+    partial.write_text("\n".join(lines[:5]) + "\n")  # as if stopped after five cases
+    resumed = run_suite("highway", "keep", ["stationary", "cut-out"], partial=partial)
+    pd.testing.assert_frame_equal(resumed, whole, check_dtype=False)
+    with pytest.raises(ValueError, match="holds another run"):
+        run_suite("highway", "rule", ["stationary"], partial=partial)
