@@ -309,14 +309,10 @@ def load_seconds() -> tuple[float, float]:
     return first_s, float(np.median([run(later) for _ in range(3)]))
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--observations", type=int, default=64)
-    args = parser.parse_args()
-
-    env, observations = record_observations(args.observations)
-    steal_start = cpu_ticks()
-    hf_model = load_model()
+def compiled_policies(env: LARLEnv) -> tuple[LLMActorCriticPolicy, dict[str, LLMActorCriticPolicy], dict]:
+    """The default policy with the trained heads, and beside it (same heads): a fresh one, fp32,
+    unpacked weights, compiled (int8) and compiled with each of ``COMPILED_WEIGHTS``; plus the
+    compilation facts (seconds, what was compiled)."""
     fast = policy_for(env, "bfloat16")
     fast.load_trainable_state_dict(load_checkpoint(DEFAULT_CHECKPOINT)["trainable"])  # the trained policy
     policies = {"fast fresh": policy_for(env, "bfloat16"), "fp32": policy_for(env, "float32"),
@@ -330,11 +326,20 @@ def main() -> None:
     compiled_line = policies["compiled"].compile_backbone()
     compile_s = {"compile_backbone": time.perf_counter() - begin}
     weights_lines = {weights: policies[weights].compile_backbone(weights) for weights in COMPILED_WEIGHTS}
+    return fast, policies, {"compile_s": compile_s, "compiled_line": compiled_line, "weights_lines": weights_lines}
+
+
+def measure(n_observations: int) -> dict:
+    """Every figure of the report (the JSON's content; :func:`report_lines` renders it)."""
+    env, observations = record_observations(n_observations)
+    steal_start = cpu_ticks()
+    hf_model = load_model()
+    fast, policies, compilation = compiled_policies(env)
     tracks = record_tracks(env, 8, 8)
     for batch in (1, 8):  # warm-up; the first batch-8 call's time (reported) shows it compiled no new graph
         begin = time.perf_counter()
         fresh(policies["compiled"])(tracks[:batch])
-        compile_s[f"first batch-{batch} call"] = time.perf_counter() - begin
+        compilation["compile_s"][f"first batch-{batch} call"] = time.perf_counter() - begin
     for policy in (fast, *policies.values()):
         fresh(policy)(observations[-2:])
         policy.clear_cache(suffixes=True)
@@ -350,7 +355,6 @@ def main() -> None:
     }
     times, outputs = interleaved_times(variants, observations)
     latency = {name: summary_ms(t) for name, t in times.items()}
-    close = agreement(outputs, LEAN_FP32)
     reused = reused_share(fast, observations)
     parts = {"default": decision_parts(fast, observations),
              "--compile": decision_parts(policies["compiled"], observations)}
@@ -358,17 +362,31 @@ def main() -> None:
         policy.clear_cache(suffixes=True)
     batch8 = interleaved_times({"fresh": (fresh(policies["fast fresh"]), 8), "driving": (driving(fast), 8),
                                 "compiled": (driving(policies["compiled"]), 8)}, tracks, 8)[0]
-    throughput = {name: 8 / float(np.median(times[1:])) for name, times in batch8.items()}
     suffix_tokens = [len(tokens) for tokens in fast.features_extractor.suffix_tokens(observations)]
-    memo = ppo_epoch_seconds(fast, observations, memoised=True)
-    recompute = ppo_epoch_seconds(fast, observations, memoised=False)
-    peak = training_peak_rss_mib(64)
-    training = {"highway": training_throughput("highway", 256), "sumo": training_throughput("sumo", 256),
-                "highway, fp32 frozen layers": training_throughput("highway", 256, dtype="float32"),
-                "highway, `--compile`": training_throughput("highway", 256, compile=True)}
+    results = {"machine": machine(), "observations": len(observations), "reused_share": reused,
+               "latency": latency, "agreement_vs_fp32": agreement(outputs, LEAN_FP32), "parts": parts,
+               "throughput_batch8": {name: 8 / float(np.median(t[1:])) for name, t in batch8.items()},
+               **compilation,
+               "ppo_epoch_s": {"memoised": ppo_epoch_seconds(fast, observations, memoised=True),
+                               "recompute": ppo_epoch_seconds(fast, observations, memoised=False)},
+               "peak_rss_mib": training_peak_rss_mib(64),
+               "training": {"highway": training_throughput("highway", 256),
+                            "sumo": training_throughput("sumo", 256),
+                            "highway, fp32 frozen layers": training_throughput("highway", 256, dtype="float32"),
+                            "highway, `--compile`": training_throughput("highway", 256, compile=True)},
+               "suffix_tokens": suffix_tokens}
     first_load, later_load = load_seconds()
+    results["load_s"] = {"first": first_load, "later": later_load}
+    results["cpu_steal"] = steal_share(steal_start)
+    env.close()
+    return results
 
-    steal = steal_share(steal_start)
+
+def report_lines(r: dict) -> list[str]:
+    """The Markdown report of :func:`measure`'s figures."""
+    latency, close, parts, training = r["latency"], r["agreement_vs_fp32"], r["parts"], r["training"]
+    compile_s, throughput = r["compile_s"], r["throughput_batch8"]
+    memo, recompute = r["ppo_epoch_s"]["memoised"], r["ppo_epoch_s"]["recompute"]
     baseline = latency[PLAIN]["median_ms"]
     default, compiled = latency[DEFAULT]["median_ms"], latency[COMPILED]["median_ms"]
     others = {weights: latency[name]["median_ms"] for weights, name in COMPILED_WEIGHTS.items()}
@@ -376,34 +394,34 @@ def main() -> None:
     def verdict(ms: float) -> str:
         return "met" if ms <= 30 and baseline / ms >= 10 else "not met"
 
-    lines = [
+    return [
         "# Policy benchmark (`make bench-policy`)",
         "",
-        f"Machine: {machine()}. Command: `make bench-policy` (`python -m larl.benchmarks.policy`).",
-        f"{len(observations)} observations from `lane-4-density-2.0`; scenario suffix median "
-        f"{np.median(suffix_tokens):.0f} tokens (prefix cached), of which consecutive decisions share a median "
-        f"{reused:.0%} with the previous one. CPU steal during the run (time the hypervisor gave these "
-        f"cores to other guests): {steal:.0%}. Variants take turns on blocks of {BLOCK} consecutive "
-        "observations; the heads are the default checkpoint's.",
+        f"Machine: {r['machine']}. Command: `make bench-policy` (`python -m larl.benchmarks.policy`).",
+        f"{r['observations']} observations from `lane-4-density-2.0`; scenario suffix median "
+        f"{np.median(r['suffix_tokens']):.0f} tokens (prefix cached), of which consecutive decisions share a "
+        f"median {r['reused_share']:.0%} with the previous one. CPU steal during the run (time the hypervisor "
+        f"gave these cores to other guests): {r['cpu_steal']:.0%}. Variants take turns on blocks of {BLOCK} "
+        "consecutive observations; the heads are the default checkpoint's.",
         "",
         "## Decision latency, batch 1 (observation → action probabilities)",
         "",
         "| path | median [ms] | p95 [ms] | speed-up vs plain | max \\|Δp\\| vs fp32 | median \\|Δp\\| | same action |",
         "|---|---|---|---|---|---|---|",
-        *[f"| {name} | {r['median_ms']:.1f} | {r['p95_ms']:.1f} | {baseline / r['median_ms']:.1f}x | "
+        *[f"| {name} | {t['median_ms']:.1f} | {t['p95_ms']:.1f} | {baseline / t['median_ms']:.1f}x | "
           f"{close[name]['max_abs']:.3f} | {close[name]['median_abs']:.4f} | {close[name]['same_argmax']:.0%} |"
-          for name, r in latency.items()],
+          for name, t in latency.items()],
         "",
         "Δp: the action probabilities' difference from the lean fp32 path's (which equals the plain path "
         "within 1e-3, `tests/test_policy.py`) on the same observations (the plain path: its first 12).",
         "",
         f"Default path: **{default:.1f} ms** per decision, **{baseline / default:.1f}x** faster than the plain "
-        f"fp32 forward (target ≤ 30 ms and ≥ 10x: {verdict(default)}). With `--compile` ({compiled_line}): "
+        f"fp32 forward (target ≤ 30 ms and ≥ 10x: {verdict(default)}). With `--compile` ({r['compiled_line']}): "
         f"**{compiled:.1f} ms**, **{baseline / compiled:.1f}x** ({verdict(compiled)}), after compiling for "
         f"{compile_s['compile_backbone']:.0f} s in this process (two graphs, one sample and several: the first "
         f"batch-8 call took {compile_s['first batch-8 call']:.1f} s). Compiled with its frozen weights as bf16: "
         f"{others['bf16']:.1f} ms "
-        f"({others['bf16'] / compiled:.2f}x the time of int8); as int4 ({weights_lines['int4']}): "
+        f"({others['bf16'] / compiled:.2f}x the time of int8); as int4 ({r['weights_lines']['int4']}): "
         f"{others['int4']:.1f} ms ({others['int4'] / compiled:.2f}x).",
         f"Throughput at batch 8 (8 tracks in lock-step, 7 consecutive steps, as an evaluation worker decides "
         f"them): {throughput['driving']:.1f} decisions/s with suffix reuse, {throughput['fresh']:.1f} without, "
@@ -413,8 +431,8 @@ def main() -> None:
         "",
         "| part | default [ms] | `--compile` [ms] |",
         "|---|---|---|",
-        *[f"| {name} | {r['median_ms']:.1f} | {parts['--compile'][name]['median_ms']:.1f} |"
-          for name, r in parts["default"].items()],
+        *[f"| {name} | {t['median_ms']:.1f} | {parts['--compile'][name]['median_ms']:.1f} |"
+          for name, t in parts["default"].items()],
         "",
         "## PPO update (one epoch over the rollout, minibatch 32)",
         "",
@@ -426,26 +444,27 @@ def main() -> None:
         "| simulator, frozen layers | env steps/s | vs default | 40,000 steps [h] | simulator | planner | "
         "model (decisions + PPO updates) | of which PPO updates |",
         "|---|---|---|---|---|---|---|---|",
-        *[f"| {sim} | {r['steps_per_s']:.1f} | {r['steps_per_s'] / training['highway']['steps_per_s']:.2f}x | "
-          f"{40_000 / r['steps_per_s'] / 3600:.1f} | {r['simulator']:.0%} | {r['planner']:.0%} | {r['model']:.0%} | "
-          f"{r['ppo_update']:.0%} |" for sim, r in training.items()],
+        *[f"| {sim} | {t['steps_per_s']:.1f} | {t['steps_per_s'] / training['highway']['steps_per_s']:.2f}x | "
+          f"{40_000 / t['steps_per_s'] / 3600:.1f} | {t['simulator']:.0%} | {t['planner']:.0%} | {t['model']:.0%} | "
+          f"{t['ppo_update']:.0%} |" for sim, t in training.items()],
         "",
         f"Default: bf16 frozen layers, eager. `--compile` compiled for "
         f"{training['highway, `--compile`']['compile_s']:.0f} s before its first step (not in its rate).",
         "",
         "## Memory and load time",
         "",
-        f"Peak resident memory of a training run: {peak:.0f} MiB. Model load: first run (GGUF conversion) "
-        f"{first_load:.1f} s, later runs {later_load:.1f} s (process start to a built policy).",
+        f"Peak resident memory of a training run: {r['peak_rss_mib']:.0f} MiB. Model load: first run (GGUF "
+        f"conversion) {r['load_s']['first']:.1f} s, later runs {r['load_s']['later']:.1f} s (process start to a "
+        "built policy).",
     ]
-    write_report("bench_policy", lines, {"machine": machine(), "cpu_steal": steal, "reused_share": reused,
-                                         "latency": latency, "agreement_vs_fp32": close, "parts": parts,
-                                         "throughput_batch8": throughput, "compile_s": compile_s,
-                                         "ppo_epoch_s": {"memoised": memo, "recompute": recompute},
-                                         "training": training, "peak_rss_mib": peak,
-                                         "load_s": {"first": first_load, "later": later_load},
-                                         "suffix_tokens": suffix_tokens})
-    env.close()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--observations", type=int, default=64)
+    args = parser.parse_args()
+    results = measure(args.observations)
+    write_report("bench_policy", report_lines(results), results)
 
 
 if __name__ == "__main__":
