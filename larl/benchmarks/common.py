@@ -26,20 +26,35 @@ def machine() -> str:
     return f"{model}, {os.cpu_count()} cores, Python {platform.python_version()}"
 
 
-def cpu_ticks() -> tuple[int, int]:
-    """(steal, total) jiffies of all CPUs so far, from /proc/stat ((0, 0) where unavailable)."""
+def cpu_ticks() -> tuple[int, int, int, float]:
+    """(steal, total, idle) jiffies of all CPUs so far, from /proc/stat, and this process's CPU
+    seconds with its waited-for children ((0, 0, 0, 0.0) where /proc/stat is unavailable)."""
     try:
         fields = [int(v) for v in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
     except (OSError, ValueError):
-        return 0, 0
-    return (fields[7] if len(fields) > 7 else 0), sum(fields[:8])
+        return 0, 0, 0, 0.0
+    own = os.times()
+    idle = fields[3] + (fields[4] if len(fields) > 4 else 0)  # idle + iowait
+    return ((fields[7] if len(fields) > 7 else 0), sum(fields[:8]), idle,
+            own.user + own.system + own.children_user + own.children_system)
 
 
-def steal_share(since: tuple[int, int]) -> float:
-    """Share of CPU time since ``since`` (a :func:`cpu_ticks` reading) that the hypervisor gave to
-    other guests ("steal"): on a shared virtual machine, the reason absolute timings drift."""
-    steal, total = cpu_ticks()
-    return (steal - since[0]) / max(total - since[1], 1)
+def cpu_contention(since: tuple[int, int, int, float]) -> dict[str, float]:
+    """Shares of all CPU time since ``since`` (a :func:`cpu_ticks` reading) that did not go to
+    this benchmark: ``steal``, what the hypervisor gave to other guests, and ``others``, what other
+    processes on this machine used (an evaluation running beside it, say). Either one is why
+    absolute timings drift; a ratio measured in the same run holds better."""
+    steal, total, idle, own = cpu_ticks()
+    span = max(total - since[1], 1)
+    busy = span - (idle - since[2]) - (steal - since[0])
+    own_jiffies = (own - since[3]) * os.sysconf("SC_CLK_TCK")
+    return {"steal": (steal - since[0]) / span, "others": max(busy - own_jiffies, 0.0) / span}
+
+
+def contention_sentence(contention: dict[str, float]) -> str:
+    """The reports' sentence on :func:`cpu_contention`."""
+    return (f"CPU time not ours during the run: {contention['steal']:.0%} steal (the hypervisor gave these cores to "
+            f"other guests), {contention['others']:.0%} other processes on this machine.")
 
 
 def summary_ms(seconds: list[float]) -> dict[str, float]:

@@ -27,7 +27,7 @@ import time
 import numpy as np
 import torch
 
-from larl.benchmarks.common import cpu_ticks, machine, steal_share, write_report
+from larl.benchmarks.common import contention_sentence, cpu_contention, cpu_ticks, machine, write_report
 from larl.evaluate import DEFAULT_CHECKPOINT, Driver, RunSpec, Track
 from larl.policy.backbone import Backbone
 from larl.policy.llama import MATRICES, pack_weight, packed_linear
@@ -182,7 +182,7 @@ def main() -> None:
     compiled = f"LA-RL --compile, batched across {args.tracks} tracks"
     runs[compiled] = timed_run("larl", tracks, args.tracks, args.duration, compile=True)
     required, required_data = requirement(runs["constant lane keep"], runs[compiled])
-    steal = steal_share(ticks)
+    contention = cpu_contention(ticks)
     rows = []
     for name, r in runs.items():
         overhead = (r["wall"] - r["simulator"]) / r["simulator"]
@@ -196,8 +196,8 @@ def main() -> None:
         "# Evaluation throughput (`make bench-eval`)",
         "",
         f"Machine: {machine()}. Command: `make bench-eval` (`python -m larl.benchmarks.evaluation`).",
-        f"{args.tracks} tracks of `{SCENARIO}` in highway-env, {args.duration:.0f} s each, one process. CPU steal "
-        f"during the run (time the hypervisor gave these cores to other guests): {steal:.0%}.",
+        f"{args.tracks} tracks of `{SCENARIO}` in highway-env, {args.duration:.0f} s each, one process. "
+        + contention_sentence(contention),
         "",
         "| decider | decisions/s | simulator [ms/step] | planner [ms/step] | wall [ms/step] | wall over simulator |",
         "|---|---|---|---|---|---|",
@@ -208,7 +208,7 @@ def main() -> None:
         *required,
     ]
     write_report("bench_eval", lines, {"machine": machine(), "runs": runs, "tracks": args.tracks,
-                                       "duration_s": args.duration, "cpu_steal": steal, "requirement": required_data})
+                                       "duration_s": args.duration, "cpu": contention, "requirement": required_data})
 
 
 if __name__ == "__main__":

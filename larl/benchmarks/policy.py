@@ -11,8 +11,8 @@ All on real observations recorded from ``lane-4-density-2.0`` (lane keep), in on
   how far each path's action probabilities are from the fp32 path's (the trained checkpoint);
   where the time of the default and of ``--compile`` goes, and the floor of one pass (the frozen
   layers on one token); the variants take turns on blocks of consecutive observations (each
-  decides as in a driving loop, its own weights in the cache) and the CPU steal of the run is
-  reported;
+  decides as in a driving loop, its own weights in the cache) and the CPU time the run did not
+  get (steal, other processes) is reported;
 - throughput at batch 8;
 - one PPO epoch over a 256-sample rollout with memoised frozen activations vs recomputing the
   whole backbone for every minibatch;
@@ -39,7 +39,7 @@ import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
-from larl.benchmarks.common import cpu_ticks, machine, steal_share, summary_ms, write_report
+from larl.benchmarks.common import contention_sentence, cpu_contention, cpu_ticks, machine, summary_ms, write_report
 from larl.checkpoint import load_checkpoint
 from larl.config import ACTION_KEEP
 from larl.env import LARLEnv
@@ -332,7 +332,7 @@ def compiled_policies(env: LARLEnv) -> tuple[LLMActorCriticPolicy, dict[str, LLM
 def measure(n_observations: int) -> dict:
     """Every figure of the report (the JSON's content; :func:`report_lines` renders it)."""
     env, observations = record_observations(n_observations)
-    steal_start = cpu_ticks()
+    ticks = cpu_ticks()
     hf_model = load_model()
     fast, policies, compilation = compiled_policies(env)
     tracks = record_tracks(env, 8, 8)
@@ -377,7 +377,7 @@ def measure(n_observations: int) -> dict:
                "suffix_tokens": suffix_tokens}
     first_load, later_load = load_seconds()
     results["load_s"] = {"first": first_load, "later": later_load}
-    results["cpu_steal"] = steal_share(steal_start)
+    results["cpu"] = cpu_contention(ticks)
     env.close()
     return results
 
@@ -400,9 +400,8 @@ def report_lines(r: dict) -> list[str]:
         f"Machine: {r['machine']}. Command: `make bench-policy` (`python -m larl.benchmarks.policy`).",
         f"{r['observations']} observations from `lane-4-density-2.0`; scenario suffix median "
         f"{np.median(r['suffix_tokens']):.0f} tokens (prefix cached), of which consecutive decisions share a "
-        f"median {r['reused_share']:.0%} with the previous one. CPU steal during the run (time the hypervisor "
-        f"gave these cores to other guests): {r['cpu_steal']:.0%}. Variants take turns on blocks of {BLOCK} "
-        "consecutive observations; the heads are the default checkpoint's.",
+        f"median {r['reused_share']:.0%} with the previous one. {contention_sentence(r['cpu'])} Variants take "
+        f"turns on blocks of {BLOCK} consecutive observations; the heads are the default checkpoint's.",
         "",
         "## Decision latency, batch 1 (observation → action probabilities)",
         "",
