@@ -462,6 +462,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-2.5-004.js"
 },
 {
+"key": "highway-Lane_keep_MPC-lane-5-density-2.5-006",
+"sim": "highway",
+"method": "Lane keep + MPC",
+"scenario": "lane-5-density-2.5",
+"index": 6,
+"seed": 100006,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-2.5-006.js"
+},
+{
 "key": "highway-Lane_keep_MPC-lane-5-density-2.5-008",
 "sim": "highway",
 "method": "Lane keep + MPC",
@@ -586,6 +600,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-3.0-004.js"
+},
+{
+"key": "highway-Lane_keep_MPC-lane-5-density-3.0-006",
+"sim": "highway",
+"method": "Lane keep + MPC",
+"scenario": "lane-5-density-3.0",
+"index": 6,
+"seed": 100006,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Lane_keep_MPC-lane-5-density-3.0-006.js"
 },
 {
 "key": "highway-Lane_keep_MPC-lane-5-density-3.0-007",
@@ -1092,6 +1120,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-LA-RL-lane-5-density-2.5-004.js"
 },
 {
+"key": "highway-LA-RL-lane-5-density-2.5-006",
+"sim": "highway",
+"method": "LA-RL",
+"scenario": "lane-5-density-2.5",
+"index": 6,
+"seed": 100006,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-LA-RL-lane-5-density-2.5-006.js"
+},
+{
 "key": "highway-LA-RL-lane-5-density-2.5-008",
 "sim": "highway",
 "method": "LA-RL",
@@ -1216,6 +1258,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/highway-LA-RL-lane-5-density-3.0-004.js"
+},
+{
+"key": "highway-LA-RL-lane-5-density-3.0-006",
+"sim": "highway",
+"method": "LA-RL",
+"scenario": "lane-5-density-3.0",
+"index": 6,
+"seed": 100006,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-LA-RL-lane-5-density-3.0-006.js"
 },
 {
 "key": "highway-LA-RL-lane-5-density-3.0-007",
@@ -1470,6 +1526,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-LA-RL_less-slack-lane-5-density-2.5-004.js"
 },
 {
+"key": "highway-LA-RL_less-slack-lane-5-density-2.5-006",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-2.5",
+"index": 6,
+"seed": 100006,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-5-density-2.5-006.js"
+},
+{
 "key": "highway-LA-RL_less-slack-lane-5-density-2.5-008",
 "sim": "highway",
 "method": "LA-RL less-slack",
@@ -1594,6 +1664,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/highway-LA-RL_less-slack-lane-5-density-3.0-004.js"
+},
+{
+"key": "highway-LA-RL_less-slack-lane-5-density-3.0-006",
+"sim": "highway",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-3.0",
+"index": 6,
+"seed": 100006,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_less-slack-lane-5-density-3.0-006.js"
 },
 {
 "key": "highway-LA-RL_less-slack-lane-5-density-3.0-007",
@@ -2100,6 +2184,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-004.js"
 },
 {
+"key": "highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-006",
+"sim": "highway",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-5-density-2.5",
+"index": 6,
+"seed": 100006,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-006.js"
+},
+{
 "key": "highway-Rule_gap_acceptance_MPC-lane-5-density-2.5-008",
 "sim": "highway",
 "method": "Rule (gap acceptance) + MPC",
@@ -2224,6 +2322,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-004.js"
+},
+{
+"key": "highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-006",
+"sim": "highway",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-5-density-3.0",
+"index": 6,
+"seed": 100006,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-006.js"
 },
 {
 "key": "highway-Rule_gap_acceptance_MPC-lane-5-density-3.0-007",
@@ -2730,6 +2842,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-DRB-FSM_System-lane-5-density-2.5-004.js"
 },
 {
+"key": "sumo-DRB-FSM_System-lane-5-density-2.5-006",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-5-density-2.5",
+"index": 6,
+"seed": 100006,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-5-density-2.5-006.js"
+},
+{
 "key": "sumo-DRB-FSM_System-lane-5-density-2.5-008",
 "sim": "sumo",
 "method": "DRB-FSM System",
@@ -2854,6 +2980,20 @@ LARL.catalogue = [
 "failure_time": 0.2,
 "plan": true,
 "file": "data/tracks/sumo-DRB-FSM_System-lane-5-density-3.0-004.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-5-density-3.0-006",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-5-density-3.0",
+"index": 6,
+"seed": 100006,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-5-density-3.0-006.js"
 },
 {
 "key": "sumo-DRB-FSM_System-lane-5-density-3.0-007",
@@ -3360,6 +3500,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-2.5-004.js"
 },
 {
+"key": "sumo-Lane_keep_MPC-lane-5-density-2.5-006",
+"sim": "sumo",
+"method": "Lane keep + MPC",
+"scenario": "lane-5-density-2.5",
+"index": 6,
+"seed": 100006,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-2.5-006.js"
+},
+{
 "key": "sumo-Lane_keep_MPC-lane-5-density-2.5-008",
 "sim": "sumo",
 "method": "Lane keep + MPC",
@@ -3484,6 +3638,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-3.0-004.js"
+},
+{
+"key": "sumo-Lane_keep_MPC-lane-5-density-3.0-006",
+"sim": "sumo",
+"method": "Lane keep + MPC",
+"scenario": "lane-5-density-3.0",
+"index": 6,
+"seed": 100006,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Lane_keep_MPC-lane-5-density-3.0-006.js"
 },
 {
 "key": "sumo-Lane_keep_MPC-lane-5-density-3.0-007",
@@ -3990,6 +4158,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-LA-RL-lane-5-density-2.5-004.js"
 },
 {
+"key": "sumo-LA-RL-lane-5-density-2.5-006",
+"sim": "sumo",
+"method": "LA-RL",
+"scenario": "lane-5-density-2.5",
+"index": 6,
+"seed": 100006,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL-lane-5-density-2.5-006.js"
+},
+{
 "key": "sumo-LA-RL-lane-5-density-2.5-008",
 "sim": "sumo",
 "method": "LA-RL",
@@ -4114,6 +4296,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/sumo-LA-RL-lane-5-density-3.0-004.js"
+},
+{
+"key": "sumo-LA-RL-lane-5-density-3.0-006",
+"sim": "sumo",
+"method": "LA-RL",
+"scenario": "lane-5-density-3.0",
+"index": 6,
+"seed": 100006,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL-lane-5-density-3.0-006.js"
 },
 {
 "key": "sumo-LA-RL-lane-5-density-3.0-007",
@@ -4352,6 +4548,216 @@ LARL.catalogue = [
 "failure_time": 13.4,
 "plan": true,
 "file": "data/tracks/sumo-LA-RL_less-slack-lane-5-density-2.5-003.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-5-density-2.5-004",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-2.5",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-5-density-2.5-004.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-5-density-2.5-006",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-2.5",
+"index": 6,
+"seed": 100006,
+"success": false,
+"failure_class": "side-swipe during an ego change",
+"failure_step": 14,
+"failure_time": 3.0,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-5-density-2.5-006.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-5-density-2.5-008",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-2.5",
+"index": 8,
+"seed": 100008,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 2,
+"failure_time": 0.6,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-5-density-2.5-008.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-5-density-2.5-009",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-2.5",
+"index": 9,
+"seed": 100009,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 3,
+"failure_time": 0.8,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-5-density-2.5-009.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-5-density-2.5-010",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-2.5",
+"index": 10,
+"seed": 100010,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 4,
+"failure_time": 1.0,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-5-density-2.5-010.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-5-density-2.5-015",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-2.5",
+"index": 15,
+"seed": 100015,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 2,
+"failure_time": 0.6,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-5-density-2.5-015.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-5-density-2.5-027",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-2.5",
+"index": 27,
+"seed": 100027,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-5-density-2.5-027.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-5-density-3.0-000",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-3.0",
+"index": 0,
+"seed": 100000,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-5-density-3.0-000.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-5-density-3.0-001",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-3.0",
+"index": 1,
+"seed": 100001,
+"success": false,
+"failure_class": "side-swipe during an ego change",
+"failure_step": 23,
+"failure_time": 4.8,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-5-density-3.0-001.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-5-density-3.0-003",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-3.0",
+"index": 3,
+"seed": 100003,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-5-density-3.0-003.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-5-density-3.0-004",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-3.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-5-density-3.0-004.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-5-density-3.0-006",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-3.0",
+"index": 6,
+"seed": 100006,
+"success": false,
+"failure_class": "side-swipe during an ego change",
+"failure_step": 12,
+"failure_time": 2.6,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-5-density-3.0-006.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-5-density-3.0-007",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-3.0",
+"index": 7,
+"seed": 100007,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-5-density-3.0-007.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-5-density-3.0-008",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-3.0",
+"index": 8,
+"seed": 100008,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 1,
+"failure_time": 0.4,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-5-density-3.0-008.js"
+},
+{
+"key": "sumo-LA-RL_less-slack-lane-5-density-3.0-009",
+"sim": "sumo",
+"method": "LA-RL less-slack",
+"scenario": "lane-5-density-3.0",
+"index": 9,
+"seed": 100009,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_less-slack-lane-5-density-3.0-009.js"
 },
 {
 "key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-000",
@@ -4816,6 +5222,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-004.js"
 },
 {
+"key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-006",
+"sim": "sumo",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-5-density-2.5",
+"index": 6,
+"seed": 100006,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-006.js"
+},
+{
 "key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-2.5-008",
 "sim": "sumo",
 "method": "Rule (gap acceptance) + MPC",
@@ -4940,6 +5360,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-004.js"
+},
+{
+"key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-006",
+"sim": "sumo",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-5-density-3.0",
+"index": 6,
+"seed": 100006,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-006.js"
 },
 {
 "key": "sumo-Rule_gap_acceptance_MPC-lane-5-density-3.0-007",
@@ -5446,6 +5880,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-SO-DM_System-lane-5-density-2.5-004.js"
 },
 {
+"key": "sumo-SO-DM_System-lane-5-density-2.5-006",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-5-density-2.5",
+"index": 6,
+"seed": 100006,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-5-density-2.5-006.js"
+},
+{
 "key": "sumo-SO-DM_System-lane-5-density-2.5-008",
 "sim": "sumo",
 "method": "SO-DM System",
@@ -5570,6 +6018,20 @@ LARL.catalogue = [
 "failure_time": 0.2,
 "plan": true,
 "file": "data/tracks/sumo-SO-DM_System-lane-5-density-3.0-004.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-5-density-3.0-006",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-5-density-3.0",
+"index": 6,
+"seed": 100006,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-5-density-3.0-006.js"
 },
 {
 "key": "sumo-SO-DM_System-lane-5-density-3.0-007",
