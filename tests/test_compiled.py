@@ -8,8 +8,11 @@ from __future__ import annotations
 
 import pytest
 import torch
+import torch._inductor.config
+import torch.fx.experimental._config
 
 from larl.policy.backbone import Backbone
+from larl.policy.compiled import compile_frozen
 from tests.conftest import SHAPE, on_grid, small_llama_weights
 
 
@@ -23,7 +26,10 @@ def test_compiled_frozen_pass_matches_eager_for_batches_and_reuse(bits):
     for backbone in (eager, compiled):
         backbone.set_prefix(prefix)
     torch._dynamo.utils.counters.clear()
-    errors = compiled.compile_frozen(bits, weights)  # compiles its graphs: one sample, several
+    errors = compile_frozen(compiled, bits, weights)  # compiles its graphs: one sample, several
+    # its TorchInductor and shape settings hold for its own graphs only
+    assert not torch._inductor.config.freezing and not torch._inductor.config.cpp_wrapper
+    assert torch.fx.experimental._config.use_duck_shape
     assert torch._dynamo.utils.counters["stats"]["unique_graphs"] == 2
     assert len(errors) == (0 if bits is None else 4 * compiled.n_frozen)  # every matrix held as codes
     base = (5, 6, 7, 8, 9, 10, 11, 12)

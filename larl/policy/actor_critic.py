@@ -24,6 +24,7 @@ from torch import nn
 from larl.config import COMPILED_WEIGHTS
 from larl.model_files import load_tokenizer, model_dir
 from larl.policy.backbone import Backbone
+from larl.policy.compiled import compile_frozen
 from larl.policy.llama import MATRICES, QUANTIZED
 from larl.policy.weights import load_weights
 from larl.prompt import PromptTemplate
@@ -160,7 +161,7 @@ class LLMActorCriticPolicy(ActorCriticPolicy):
 
 
 def compile_frozen_layers(extractor: LLMFeaturesExtractor, weights: str = COMPILED_WEIGHTS) -> str:
-    """Compile an extractor's frozen layers (:meth:`larl.policy.backbone.Backbone.compile_frozen`)
+    """Compile an extractor's frozen layers (:func:`larl.policy.compiled.compile_frozen`)
     with their weights held as ``weights``: "int8" (``--compile``: the fastest on this project's
     2-core CPU, ``make bench-policy``), "int4" (where the model's lie on a 4-bit grid) or "bf16";
     returns a line saying what was compiled."""
@@ -168,7 +169,7 @@ def compile_frozen_layers(extractor: LLMFeaturesExtractor, weights: str = COMPIL
         raise ValueError(f"unknown weight format {weights!r}; known: {', '.join(WEIGHT_FORMATS)}")
     bits = WEIGHT_FORMATS[weights]
     fp32 = None if bits is None else load_weights(model_dir(extractor.model))[1]
-    errors = extractor.backbone.compile_frozen(bits, fp32)
+    errors = compile_frozen(extractor.backbone, bits, fp32)
     if bits is None:
         return "frozen layers compiled (bf16 weights)"
     total = len(extractor.backbone.frozen) * len(MATRICES)

@@ -26,7 +26,6 @@ from larl.policy.suffix_cache import CachedSuffix, SuffixCache
 from larl.policy.weights import DecoderShape, load_weights
 
 DTYPES = {"bfloat16": torch.bfloat16, "float32": torch.float32}
-COMPILE_TOKENS = 32  # new tokens of the input the compiled pass is tuned on (a decision: ~20-60)
 
 
 class Backbone(nn.Module):
@@ -66,7 +65,7 @@ class Backbone(nn.Module):
         self.prefix_hidden: torch.Tensor | None = None
         self.suffix_cache = SuffixCache(suffix_cache)
         self.reused_tokens = 0  # suffix tokens (all samples) that the last frozen_sequences call reused
-        self._compiled_pass = None
+        self.compiled_pass = None  # the frozen pass compiled by larl.policy.compiled, when it is
         self._top_prefix: tuple[tuple[int, ...], list] | None = None  # (weight versions, _prefix_keys_values())
 
     @property
@@ -127,61 +126,6 @@ class Backbone(nn.Module):
             values.append(v)
         return x, torch.stack(keys), torch.stack(values)
 
-    def compile_frozen(self, bits: int | None = None, weights: dict[str, torch.Tensor] | None = None) -> list[float]:
-        """Compile the frozen layers' pass of :meth:`frozen_sequences` with TorchInductor (opt-in:
-        ``--compile``): the frozen weights become constants of the graph (``freezing``), the
-        elementwise ops (norms, rotary, SwiGLU, residuals) are fused, the GEMMs autotuned
-        (``max_autotune``) and the kernels called from generated C++ (``cpp_wrapper``: no Python
-        between the ~600 kernel calls of a pass). With ``bits`` (8 or 4), each
-        frozen matrix is held as integer codes quantized from ``weights`` (the fp32 tensors the
-        backbone was built from; :data:`larl.policy.llama.QUANTIZED`): int8 (:mod:`larl.policy.int8`,
-        half the bytes to stream), or int4 where a matrix lies on a 4-bit grid — all of the bundled
-        SmolLM2's, its GGUF is Q4_1 — (:mod:`larl.policy.int4`, a quarter); without ``bits``, or off
-        the grid, they stay bf16. Each becomes an AMX GEMM. Two graphs, one sample and several
-        (the GEMMs on one packed sequence, attention per sample), each dynamic in the token counts,
-        compiled here; they cost minutes of compilation in a new process (~1.5 min once
-        TorchInductor's on-disk cache holds them), so they pay off in long runs only.
-
-        Returns the largest weight error (|de-quantized − fp32|) of each matrix held as codes."""
-        import torch._inductor.config as inductor_config
-        import torch.fx.experimental._config as shape_config
-
-        if self.frozen_dtype != torch.bfloat16:
-            raise ValueError("compile_frozen is for the bf16 frozen layers")
-        if bits is not None and weights is None:
-            raise ValueError("quantized weights need the fp32 weights to quantize")
-        inductor_config.freezing = True
-        inductor_config.cpp_wrapper = True
-        shape_config.use_duck_shape = False  # equal sizes (say R = H_kv) must not become one symbol
-        errors = []
-        for block in self.frozen:
-            block.unpack()  # TorchInductor packs the weights itself
-            if bits is not None:
-                errors += block.hold_quantized(weights, bits)
-        compiled = torch.compile(self._frozen_pass, mode="max-autotune")
-
-        def frozen_pass(ids, cos, sin, mask, reused, layout):
-            """The compiled pass on a packed sequence, told which sizes vary: packed new tokens T,
-            per sample reused slots R, new tokens N and keys P + R + N, and (with ``layout``) the
-            samples S ≥ 2. Two graphs: one sample (no layout) and several."""
-            sized = [(ids, (1,)), (cos, (2,)), (sin, (2,)), (mask, (2, 3)), (reused[0], (3,)), (reused[1], (3,))]
-            if layout is not None:
-                sized += [(mask, (0,)), (reused[0], (1,)), (reused[1], (1,)), (layout[0], (0, 1)), (layout[1], (0,))]
-            for tensor, dims in sized:
-                for dim in dims:
-                    torch._dynamo.mark_dynamic(tensor, dim)
-            return compiled(ids, cos, sin, mask, reused, layout)
-
-        self._compiled_pass = frozen_pass
-        # compile now, on a decision-sized input: TorchInductor tunes each GEMM for the sizes it
-        # first sees (the int8 one, first seen on a batch of hundreds of tokens, would stay an
-        # eager kernel ~10x slower on every later decision)
-        half = COMPILE_TOKENS // 2
-        self.frozen_sequences([(0,) * COMPILE_TOKENS])
-        self.frozen_sequences([(1,) * half, (2,) * half])
-        self.suffix_cache.clear()
-        return errors
-
     @torch.no_grad()
     def frozen_forward(self, ids: torch.Tensor) -> torch.Tensor:
         """Hidden states (B, T, D) at layer N_f of right-padded suffix token ids (B, T), computed
@@ -205,7 +149,7 @@ class Backbone(nn.Module):
         new = [len(tokens) - r for tokens, r in zip(suffixes, reuse, strict=True)]
         # a compiled pass gets at least 2 reused slots and 2 new tokens (masked padding): sizes 0
         # and 1 would each specialise another graph
-        pad = 0 if self._compiled_pass is None else 2
+        pad = 0 if self.compiled_pass is None else 2
         p, r_max, n_max, t = self.prefix_len, max([*reuse, pad]), max([*new, pad]), max(sum(new), pad)
         ids = torch.zeros(1, t, dtype=torch.long)
         positions = torch.zeros(1, t, dtype=torch.long)
@@ -228,7 +172,7 @@ class Backbone(nn.Module):
                 reused[0][:, i, :, :r] = entry.keys[:, :, :r]
                 reused[1][:, i, :, :r] = entry.values[:, :, :r]
             n_at += n
-        frozen_pass = self._compiled_pass or self._frozen_pass
+        frozen_pass = self.compiled_pass or self._frozen_pass
         layout = (rows, slots) if len(suffixes) > 1 else None  # one sample: packed is per sample
         hidden, keys, values = frozen_pass(ids, self.cos[positions][:, None], self.sin[positions][:, None], mask,
                                            reused if r_max > 0 else None, layout)

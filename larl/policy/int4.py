@@ -11,7 +11,7 @@ The packed form (:func:`pack_int4`) feeds PyTorch's CPU int4 weight-only GEMM, w
 one rounding it adds is d and z to bf16 (``max_error``), the size of rounding the
 weights themselves to bf16. Eager, these kernels are slower than oneDNN's bf16 GEMM on short
 inputs; compiled by TorchInductor (max-autotune) they become AMX micro-kernels that stream a
-quarter of the bytes (:meth:`larl.policy.backbone.Backbone.compile_frozen` with ``bits=4``),
+quarter of the bytes (:func:`larl.policy.compiled.compile_frozen` with ``bits=4``),
 which pays only where memory bandwidth is the limit (``make bench-policy`` times int4, int8 and bf16).
 """
 
