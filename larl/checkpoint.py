@@ -5,6 +5,7 @@ files. Written atomically, so an interrupted write never replaces a good checkpo
 from __future__ import annotations
 
 import os
+import pickle
 from pathlib import Path
 
 import torch
@@ -30,8 +31,12 @@ def load_checkpoint(path: str | Path) -> dict:
         raise FileNotFoundError(f"no checkpoint at {path}")
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as error:  # torch's own message is about its weights_only default
+        raise ValueError(f"{path} is not a readable larl checkpoint (not a torch file of tensors and plain data)"
+                         ) from error
     except Exception as error:  # torch raises several types for truncated or non-torch files
-        raise ValueError(f"{path} is not a readable larl checkpoint ({type(error).__name__}: {error})") from error
+        first = str(error).strip().split("\n")[0].split(". ")[0]  # its first sentence
+        raise ValueError(f"{path} is not a readable larl checkpoint ({type(error).__name__}: {first})") from error
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise ValueError(f"{path} is not a larl checkpoint (expected format {FORMAT!r})")
     return data

@@ -246,7 +246,7 @@ def run_suite(sim: str, decider_name: str, families: list[str] | None = None, ch
 
 
 def main(argv: list[str] | None = None) -> pd.DataFrame:
-    from larl.deciders import DECIDERS, decider_info
+    from larl.deciders import DECIDERS, check_decider_checkpoint, decider_info
     from larl.evaluate import DEFAULT_CHECKPOINT
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -260,6 +260,11 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     for family in args.family or []:
         if family not in FAMILIES:
             parser.error(f"unknown case family {family!r}; known: {', '.join(FAMILIES)}")
+    if decider_info(args.decider).checkpoint:  # a missing, corrupt or mismatched checkpoint fails here
+        try:
+            check_decider_checkpoint(args.decider, args.checkpoint)
+        except (FileNotFoundError, ValueError) as error:
+            parser.error(str(error))
     out = args.out or SAFETY_DIR / f"{args.sim}__{args.decider}.csv"
     out.parent.mkdir(parents=True, exist_ok=True)
     partial = out.with_suffix(".partial.jsonl")

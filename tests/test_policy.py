@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -120,6 +122,9 @@ def test_checkpoint_round_trip_and_bad_checkpoints(env, policy, tmp_path):
     (tmp_path / "corrupt.pt").write_bytes(b"\x00not a checkpoint" * 10)
     with pytest.raises(ValueError, match="not a readable larl checkpoint"):
         load_checkpoint(tmp_path / "corrupt.pt")
+    torch.save({"format": "larl-checkpoint-v1", "path": Path("code")}, tmp_path / "objects.pt")  # not plain data
+    with pytest.raises(ValueError, match="not a torch file of tensors and plain data"):
+        load_checkpoint(tmp_path / "objects.pt")
     with pytest.raises(FileNotFoundError):
         load_checkpoint(tmp_path / "missing.pt")
     wrong_obs = save_checkpoint(tmp_path / "obs.pt", trainable=state, optimizer=None, num_timesteps=0,

@@ -75,3 +75,12 @@ def test_a_stopped_safety_suite_resumes_case_by_case_to_the_same_table(tmp_path)
     pd.testing.assert_frame_equal(resumed, whole, check_dtype=False)
     with pytest.raises(ValueError, match="holds another run"):
         run_suite("highway", "rule", ["stationary"], partial=partial)
+
+
+def test_the_safety_suite_refuses_a_missing_checkpoint_before_driving(tmp_path, capsys):
+    from larl.safety_suite import main
+
+    with pytest.raises(SystemExit) as stop:
+        main(["--decider", "larl", "--checkpoint", str(tmp_path / "missing.pt"), "--out", str(tmp_path / "x.csv")])
+    assert stop.value.code == 2 and "no checkpoint at" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
