@@ -21,7 +21,7 @@ from matplotlib.patches import Polygon  # noqa: E402
 from larl.geometry import corners  # noqa: E402
 from larl.state import TrafficState  # noqa: E402
 
-EGO_COLOUR, OTHER_COLOUR, PLAN_COLOUR = "#d62728", "#1f77b4", "#2ca02c"
+EGO_COLOUR, OTHER_COLOUR, PLAN_COLOUR, ROAD_COLOUR = "#d62728", "#1f77b4", "#2ca02c", "#bbbbbb"
 VIEW_BEHIND, VIEW_AHEAD = 40.0, 90.0  # [m] shown around the ego
 
 
@@ -32,7 +32,7 @@ def draw_state(ax, state: TrafficState, plan: np.ndarray | None = None, title: s
     ax.clear()
     ax.set_facecolor("#eeeeee")
     top, bottom = -w / 2, (state.lanes - 0.5) * w
-    ax.fill_between([left, right], top, bottom, color="#bbbbbb", zorder=0)
+    ax.fill_between([left, right], top, bottom, color=ROAD_COLOUR, zorder=0)
     for k in range(state.lanes + 1):
         y = top + k * w
         ax.plot([left, right], [y, y], color="white", lw=1.5 if k in (0, state.lanes) else 1.0,

@@ -205,6 +205,10 @@ def run_case(env, decider, case: Case) -> dict:
             "failure_class": classify(steps, True, env.config.scenario.dt)}
 
 
+class OtherRunError(ValueError):
+    """A partial results file that belongs to another simulator or decider."""
+
+
 def run_suite(sim: str, decider_name: str, families: list[str] | None = None, checkpoint: Path | None = None,
               compile: bool = False, partial: Path | None = None) -> pd.DataFrame:
     """Every case of ``families`` in ``sim`` with the decider; one row per case. With ``partial``,
@@ -216,7 +220,7 @@ def run_suite(sim: str, decider_name: str, families: list[str] | None = None, ch
     selected = cases(families)
     done = pd.read_json(partial, lines=True) if partial is not None and partial.exists() else pd.DataFrame()
     if len(done) and (set(done["sim"]) != {sim} or set(done["decider"]) != {decider_name}):
-        raise ValueError(f"{partial} holds another run ({', '.join(sorted(set(done['sim'])))} / "
+        raise OtherRunError(f"{partial} holds another run ({', '.join(sorted(set(done['sim'])))} / "
                          f"{', '.join(sorted(set(done['decider'])))}); remove it to start afresh")
     finished = set(done["case"]) if len(done) else set()
     todo = [case for case in selected if case.name not in finished]
@@ -271,7 +275,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     try:
         rows = run_suite(args.sim, args.decider, args.family,
                          args.checkpoint if decider_info(args.decider).checkpoint else None, args.compile, partial)
-    except ValueError as error:
+    except OtherRunError as error:  # raised before anything is driven
         parser.error(str(error))
     rows.to_csv(out, index=False)
     partial.unlink(missing_ok=True)

@@ -6,10 +6,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import to_rgb
 
-from larl.render import EGO_COLOUR, OTHER_COLOUR, PLAN_COLOUR, draw_state, write_track_pictures
+from larl.render import EGO_COLOUR, OTHER_COLOUR, PLAN_COLOUR, ROAD_COLOUR, draw_state, write_track_pictures
 from larl.state import TrafficState, VehicleState
-
-ROAD = "#bbbbbb"
 
 
 def scene(time: float = 0.0) -> TrafficState:
@@ -19,10 +17,9 @@ def scene(time: float = 0.0) -> TrafficState:
     return TrafficState(ego, (truck,), 3, 4.0, time, 1)
 
 
-def colour_at(fig, ax, x: float, y: float) -> np.ndarray:
-    """The RGB colour [0, 1] of the pixel showing the road point (x, y) [m]."""
-    fig.canvas.draw()
-    pixels = np.asarray(fig.canvas.buffer_rgba())[..., :3] / 255.0
+def colour_at(ax, pixels: np.ndarray, x: float, y: float) -> np.ndarray:
+    """The RGB colour [0, 1] of the pixel showing the road point (x, y) [m] in ``pixels`` (the
+    figure's canvas, drawn once)."""
     column, row = ax.transData.transform((x, y))
     return pixels[pixels.shape[0] - 1 - int(round(row)), int(round(column))]
 
@@ -31,10 +28,12 @@ def test_each_vehicle_its_plan_and_the_road_are_drawn_where_they_are():
     fig, ax = plt.subplots(figsize=(9, 2.0), dpi=100)
     plan = np.array([[100.0 + 3.0 * k, 4.0 - 0.5 * k] for k in range(10)])  # towards lane 0
     draw_state(ax, scene(), plan)
-    assert np.allclose(colour_at(fig, ax, 98.0, 4.0), to_rgb(EGO_COLOUR), atol=0.05)  # behind the plan's start
-    assert np.allclose(colour_at(fig, ax, 134.0, 0.0), to_rgb(OTHER_COLOUR), atol=0.05)  # the truck's rear half
-    assert np.allclose(colour_at(fig, ax, 75.0, 8.0), to_rgb(ROAD), atol=0.05)  # an empty lane
-    assert np.allclose(colour_at(fig, ax, 115.0, 1.5), to_rgb(PLAN_COLOUR), atol=0.2)  # on the plan's line
+    fig.canvas.draw()
+    pixels = np.asarray(fig.canvas.buffer_rgba())[..., :3] / 255.0
+    assert np.allclose(colour_at(ax, pixels, 98.0, 4.0), to_rgb(EGO_COLOUR), atol=0.05)  # behind the plan's start
+    assert np.allclose(colour_at(ax, pixels, 134.0, 0.0), to_rgb(OTHER_COLOUR), atol=0.05)  # the truck's rear half
+    assert np.allclose(colour_at(ax, pixels, 75.0, 8.0), to_rgb(ROAD_COLOUR), atol=0.05)  # an empty lane
+    assert np.allclose(colour_at(ax, pixels, 115.0, 1.5), to_rgb(PLAN_COLOUR), atol=0.2)  # on the plan's line
     # lane 0 (the leftmost) is drawn on top: the truck's pixel row is above the ego's
     assert ax.transData.transform((130.0, 0.0))[1] > ax.transData.transform((100.0, 4.0))[1]
     plt.close(fig)

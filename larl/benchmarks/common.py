@@ -6,6 +6,7 @@ import json
 import os
 import platform
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -26,29 +27,37 @@ def machine() -> str:
     return f"{model}, {os.cpu_count()} cores, Python {platform.python_version()}"
 
 
-def cpu_ticks() -> tuple[int, int, int, float]:
-    """(steal, total, idle) jiffies of all CPUs so far, from /proc/stat, and this process's CPU
-    seconds with its waited-for children ((0, 0, 0, 0.0) where /proc/stat is unavailable)."""
+class CpuReading(NamedTuple):
+    """Jiffies of all CPUs so far (from /proc/stat) and this process's CPU seconds."""
+    steal: int
+    total: int
+    idle: int  # idle + iowait
+    own_s: float  # this process and its waited-for children
+
+
+def cpu_ticks() -> CpuReading:
+    """The CPU counters now (all zero where /proc/stat is unavailable)."""
     try:
         fields = [int(v) for v in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
     except (OSError, ValueError):
-        return 0, 0, 0, 0.0
+        return CpuReading(0, 0, 0, 0.0)
     own = os.times()
-    idle = fields[3] + (fields[4] if len(fields) > 4 else 0)  # idle + iowait
-    return ((fields[7] if len(fields) > 7 else 0), sum(fields[:8]), idle,
-            own.user + own.system + own.children_user + own.children_system)
+    return CpuReading(fields[7] if len(fields) > 7 else 0, sum(fields[:8]),
+                      fields[3] + (fields[4] if len(fields) > 4 else 0),
+                      own.user + own.system + own.children_user + own.children_system)
 
 
-def cpu_contention(since: tuple[int, int, int, float]) -> dict[str, float]:
+def cpu_contention(since: CpuReading) -> dict[str, float]:
     """Shares of all CPU time since ``since`` (a :func:`cpu_ticks` reading) that did not go to
     this benchmark: ``steal``, what the hypervisor gave to other guests, and ``others``, what other
     processes on this machine used (an evaluation running beside it, say). Either one is why
     absolute timings drift; a ratio measured in the same run holds better."""
-    steal, total, idle, own = cpu_ticks()
-    span = max(total - since[1], 1)
-    busy = span - (idle - since[2]) - (steal - since[0])
-    own_jiffies = (own - since[3]) * os.sysconf("SC_CLK_TCK")
-    return {"steal": (steal - since[0]) / span, "others": max(busy - own_jiffies, 0.0) / span}
+    now = cpu_ticks()
+    span = max(now.total - since.total, 1)
+    steal = now.steal - since.steal
+    busy = span - (now.idle - since.idle) - steal
+    own = (now.own_s - since.own_s) * os.sysconf("SC_CLK_TCK")
+    return {"steal": steal / span, "others": max(busy - own, 0.0) / span}
 
 
 def contention_sentence(contention: dict[str, float]) -> str:
