@@ -92,10 +92,12 @@ report:
 # LA-RL training, one checkpoint per protocol (a scenario of the protocol drawn per episode), the paper's
 # 40,000 steps and hyper-parameters; SEED=0 (shipped), 1, 2. A stopped run resumes where it stopped.
 # The frozen layers compiled (int8 weights, --compile): the fastest training here (bench-policy, training rows).
+# One environment: two (--n-envs 2, processes) trained at 4.3 env steps/s here against 9 for one (the batched
+# decision is no faster per sample on 2 cores, and the env processes take CPU from it).
 # TRAIN_FLAGS: more larl.train options.
 SEED ?= 0
 TRAIN_FLAGS ?=
-TRAIN = $(PY) -m larl.train --sim highway --timesteps 40000 --n-envs 2 --compile --seed $(SEED) $(TRAIN_FLAGS)
+TRAIN = $(PY) -m larl.train --sim highway --timesteps 40000 --n-envs 1 --compile --seed $(SEED) $(TRAIN_FLAGS)
 train-three-lane train-challenging: train-%:
 	$(TRAIN) --scenario $* --out runs/$*__larl__seed$(SEED) $(if $(wildcard runs/$*__larl__seed$(SEED)/checkpoints/last.pt),--resume,)
 
