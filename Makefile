@@ -92,8 +92,8 @@ report:
 # LA-RL training, one checkpoint per protocol (a scenario of the protocol drawn per episode), the paper's
 # 40,000 steps and hyper-parameters; SEED=0 (shipped), 1, 2. A stopped run resumes where it stopped.
 # The frozen layers compiled (int8 weights, --compile): the fastest training here (bench-policy, training rows).
-# One environment: two (--n-envs 2, processes) trained at 4.3 env steps/s here against 9 for one (the batched
-# decision is no faster per sample on 2 cores, and the env processes take CPU from it).
+# One environment: two (--n-envs 2, processes) trained no faster on 2 cores (4.3-4.7 env steps/s either way on
+# the three-lane mix; the batched decision costs as much per sample; bench-policy, training rows).
 # TRAIN_FLAGS: more larl.train options.
 SEED ?= 0
 TRAIN_FLAGS ?=

@@ -235,29 +235,33 @@ class _TrainingClock(BaseCallback):
         self._start = time.perf_counter()
 
     def _on_step(self) -> bool:
-        timing = self.training_env.envs[0].unwrapped.last_timing
-        self.simulator += timing["simulator"]
-        self.planner += timing["planner"]
+        # parallel env processes step side by side: a step's wall time is its slowest env's
+        timings = self.training_env.env_method("get_wrapper_attr", "last_timing")
+        self.simulator += max(timing["simulator"] for timing in timings)
+        self.planner += max(timing["planner"] for timing in timings)
         return True
 
     def _on_rollout_end(self) -> None:
         self.rollout += time.perf_counter() - self._start
 
 
-def training_throughput(sim: str, steps: int, dtype: str = "bfloat16", compile: bool = False) -> dict[str, float]:
-    """End-to-end PPO training (one env, the paper's batch and epochs, 128-step rollouts; frozen layers
-    in ``dtype``, or compiled with ``--compile``'s int8 weights) in env steps per second, and the
+def training_throughput(sim: str, steps: int, dtype: str = "bfloat16", compile: bool = False,
+                        n_envs: int = 1) -> dict[str, float]:
+    """End-to-end PPO training (``n_envs`` envs, processes when more than one as ``larl.train
+    --n-envs`` runs them; the paper's batch and epochs, 128-step rollouts per env; frozen layers in
+    ``dtype``, or compiled with ``--compile``'s int8 weights) in env steps per second, and the
     shares of wall time: simulator, planner, model (policy calls during rollouts and the PPO updates),
     the rest (env bookkeeping, reward, SB3). The compilation itself (seconds, ``compile_s``) is not
     in the rate: it is paid once per training process."""
     from stable_baselines3.common.monitor import Monitor
-    from stable_baselines3.common.vec_env import DummyVecEnv
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     from larl.train import TrainArgs, build_model
 
     with tempfile.TemporaryDirectory() as out:
-        args = TrainArgs(sim=sim, timesteps=steps, n_steps=128, out=out, dtype=dtype)
-        env = DummyVecEnv([lambda: Monitor(LARLEnv(args.scenario, simulator=sim))])
+        args = TrainArgs(sim=sim, timesteps=steps, n_steps=128, out=out, dtype=dtype, n_envs=n_envs)
+        vec_env = SubprocVecEnv if n_envs > 1 else DummyVecEnv
+        env = vec_env([lambda: Monitor(LARLEnv(args.scenario, simulator=sim))] * n_envs)
         begin = time.perf_counter()
         model = build_model(dataclasses.replace(args, compile=compile), env, Path(out))
         if compile:  # the first decision compiles the graph: leave it out of the rate
@@ -373,7 +377,9 @@ def measure(n_observations: int) -> dict:
                "training": {"highway": training_throughput("highway", 256),
                             "sumo": training_throughput("sumo", 256),
                             "highway, fp32 frozen layers": training_throughput("highway", 256, dtype="float32"),
-                            "highway, `--compile`": training_throughput("highway", 256, compile=True)},
+                            "highway, `--compile`": training_throughput("highway", 256, compile=True),
+                            "highway, `--compile`, two env processes": training_throughput(
+                                "highway", 512, compile=True, n_envs=2)},
                "suffix_tokens": suffix_tokens}
     first_load, later_load = load_seconds()
     results["load_s"] = {"first": first_load, "later": later_load}
@@ -438,7 +444,8 @@ def report_lines(r: dict) -> list[str]:
         f"Memoised frozen activations: {memo:.2f} s; recomputing the backbone per minibatch: {recompute:.2f} s "
         f"(**{recompute / memo:.1f}x**).",
         "",
-        "## End-to-end training (`lane-4-density-2.0`, one env, 256 steps, rollouts of 128, 10 epochs)",
+        "## End-to-end training (`lane-4-density-2.0`, one env unless stated, 256 steps per env, rollouts of 128, "
+        "10 epochs)",
         "",
         "| simulator, frozen layers | env steps/s | vs default | 40,000 steps [h] | simulator | planner | "
         "model (decisions + PPO updates) | of which PPO updates |",
