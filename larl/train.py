@@ -145,8 +145,10 @@ class TrainCallback(BaseCallback):
         self._saved_at = 0
 
     def _on_training_start(self) -> None:
+        # smoothing=0: the rate (and ETA) averaged over the whole run, rollouts and updates alike,
+        # not swinging between a rollout's pace and an update's pause
         self.bar = tqdm(total=self.total, initial=self.model.num_timesteps, unit="step", desc=self.args.algo,
-                        dynamic_ncols=True)
+                        dynamic_ncols=True, smoothing=0)
         self._unsolvable = np.zeros(self.training_env.num_envs, dtype=bool)
         self._episode_sums = [{} for _ in range(self.training_env.num_envs)]
 
