@@ -92,8 +92,8 @@ report:
 # LA-RL training, one checkpoint per protocol (a scenario of the protocol drawn per episode), the paper's
 # 40,000 steps and hyper-parameters; SEED=0 (shipped), 1, 2. A stopped run resumes where it stopped.
 # The frozen layers compiled (int8 weights, --compile): the fastest training here (bench-policy, training rows).
-# One environment: two (--n-envs 2, processes) trained no faster on 2 cores (4.3-4.7 env steps/s either way on
-# the three-lane mix; the batched decision costs as much per sample; bench-policy, training rows).
+# One environment: two (--n-envs 2, processes) trained no faster on 2 cores (the three-lane mix: 4.2-4.9 env
+# steps/s with two, 4.6-5.6 with one, progress.csv; the batched decision costs as much per sample; bench-policy).
 # TRAIN_FLAGS: more larl.train options.
 SEED ?= 0
 TRAIN_FLAGS ?=
