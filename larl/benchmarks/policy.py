@@ -224,21 +224,17 @@ def ppo_epoch_seconds(policy: LLMActorCriticPolicy, observations: np.ndarray, me
 
 
 class _TrainingClock(BaseCallback):
-    """Wall time of rollouts (and within them, of the simulator and the planner) during learn()."""
+    """Wall time of rollouts during learn()."""
 
     def __init__(self) -> None:
         super().__init__()
-        self.rollout = self.simulator = self.planner = 0.0
+        self.rollout = 0.0
         self._start = 0.0
 
     def _on_rollout_start(self) -> None:
         self._start = time.perf_counter()
 
     def _on_step(self) -> bool:
-        # parallel env processes step side by side: a step's wall time is its slowest env's
-        timings = self.training_env.env_method("get_wrapper_attr", "last_timing")
-        self.simulator += max(timing["simulator"] for timing in timings)
-        self.planner += max(timing["planner"] for timing in timings)
         return True
 
     def _on_rollout_end(self) -> None:
@@ -272,10 +268,14 @@ def training_throughput(sim: str, steps: int, dtype: str = "bfloat16", compile: 
         start = time.perf_counter()
         model.learn(total_timesteps=steps, callback=clock)
         total = time.perf_counter() - start
+        # each env's simulator and planner seconds (LARLEnv.timing_totals: no step ran outside learn());
+        # env processes step side by side, so the busier one's
+        totals = env.env_method("get_wrapper_attr", "timing_totals")
         env.close()
+    simulator, planner = (max(t[part] for t in totals) for part in ("simulator", "planner"))
     update = total - clock.rollout
-    model_time = update + clock.rollout - clock.simulator - clock.planner
-    return {"steps_per_s": steps / total, "simulator": clock.simulator / total, "planner": clock.planner / total,
+    model_time = update + clock.rollout - simulator - planner
+    return {"steps_per_s": steps / total, "simulator": simulator / total, "planner": planner / total,
             "model": model_time / total, "ppo_update": update / total, "total_s": total,
             "compile_s": compile_s if compile else 0.0}
 
