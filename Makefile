@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 
 .PHONY: setup test lint bench bench-core bench-policy bench-sims bench-eval sumo-networks eval-sumo eval-highway eval-cross \
-	eval-ablation eval-safety eval-robustness eval-larl eval-larl-seeds report train-three-lane train-challenging train-baselines ship-checkpoints reward-ranking
+	eval-ablation eval-safety eval-robustness eval-larl eval-larl-seeds report train-three-lane train-challenging train-simple-reward train-baselines ship-checkpoints reward-ranking
 
 setup:
 	$(PYTHON) -m venv $(VENV)
@@ -48,20 +48,18 @@ EVAL = $(PY) -m larl.evaluate --workers $(EVAL_WORKERS) $(if $(EVAL_TRACKS),--tr
 # LA-RL's protocol runs use the compiled frozen layers (int8 weights: 5.1x faster decisions here, bench-policy)
 EVAL_LARL = $(EVAL) --decider larl --compile
 RULE_DECIDERS = keep rule
+PROTOCOLS = three-lane challenging
 
-eval-sumo:  # every decider on the SUMO versions of the paper's scenarios, then the tables
-	$(EVAL_LARL) --sim sumo --protocol all
-	for d in $(RULE_DECIDERS); do $(EVAL) --sim sumo --decider $$d --protocol all || exit 1; done
-	$(PY) -m larl.report
-
-eval-highway:
-	$(EVAL_LARL) --sim highway --protocol all
-	for d in $(RULE_DECIDERS); do $(EVAL) --sim highway --decider $$d --protocol all || exit 1; done
+# every decider on the paper's protocols in one simulator (LA-RL: each protocol with its own checkpoint,
+# eval/checkpoints/larl-<protocol>), then the tables
+eval-sumo eval-highway: eval-%:
+	for p in $(PROTOCOLS); do $(EVAL_LARL) --sim $* --protocol $$p || exit 1; done
+	for d in $(RULE_DECIDERS); do $(EVAL) --sim $* --decider $$d --protocol all || exit 1; done
 	$(PY) -m larl.report
 
 eval-cross: eval-sumo eval-highway  # the same tracks in both simulators; report has the cross table
 
-SIMPLE_REWARD_CHECKPOINT = eval/checkpoints/larl-simple-reward-lane-4-density-2.0/checkpoints/last.pt
+SIMPLE_REWARD_CHECKPOINT = eval/checkpoints/larl-simple-reward-challenging/checkpoints/last.pt
 
 eval-ablation:  # LA-RL with the less-slack planner, and trained with the simple reward, on the challenging scenarios
 	for s in highway sumo; do $(EVAL_LARL) --sim $$s --planner less-slack --protocol challenging || exit 1; done
@@ -98,8 +96,14 @@ report:
 SEED ?= 0
 TRAIN_FLAGS ?=
 TRAIN = $(PY) -m larl.train --sim highway --timesteps 40000 --n-envs 1 --compile --seed $(SEED) $(TRAIN_FLAGS)
+resume = $(if $(wildcard $(1)/checkpoints/last.pt),--resume,)
 train-three-lane train-challenging: train-%:
-	$(TRAIN) --scenario $* --out runs/$*__larl__seed$(SEED) $(if $(wildcard runs/$*__larl__seed$(SEED)/checkpoints/last.pt),--resume,)
+	$(TRAIN) --scenario $* --out runs/$*__larl__seed$(SEED) $(call resume,runs/$*__larl__seed$(SEED))
+
+# the simple-reward ablation (Table III): LA-RL trained with highway-env's reward on the challenging mix
+train-simple-reward:
+	$(TRAIN) --scenario challenging --reward simple --out runs/challenging__larl-simple-reward__seed$(SEED) \
+		$(call resume,runs/challenging__larl-simple-reward__seed$(SEED))
 
 # the paper's RL baselines (DQN/PPO on meta-actions, highway-env's reference hyper-parameters and
 # reward), one model per protocol, 20,000 steps (the reference scripts' budget; about an hour here)
@@ -110,19 +114,18 @@ train-baselines:
 		$(PY) -m larl.train --algo $$a --sim highway --scenario $$p --timesteps $(BASELINE_STEPS) --seed $(SEED) \
 		--out $$out $$( [ -f $$out/checkpoints/last.pt ] && echo --resume ) || exit 1; done; done
 
-# seed 0 of each protocol's run → eval/checkpoints/larl-<protocol> (no optimizer state)
+# seed 0 of each protocol's run → eval/checkpoints/larl-<protocol>, and of the simple-reward ablation's
+# (no optimizer state)
 ship-checkpoints:
-	for p in three-lane challenging; do $(PY) -m larl.ship runs/$${p}__larl__seed0 eval/checkpoints/larl-$${p} --replace \
+	for p in $(PROTOCOLS); do $(PY) -m larl.ship runs/$${p}__larl__seed0 eval/checkpoints/larl-$${p} --replace \
 		--seeds-note "Training seeds 1 and 2 of this protocol: \`make train-$$p SEED=1\` and \`SEED=2\` (not shipped)." \
 		|| exit 1; done
+	$(PY) -m larl.ship runs/challenging__larl-simple-reward__seed0 eval/checkpoints/larl-simple-reward-challenging --replace
 
 # each protocol's shipped checkpoint on its protocol in both simulators; training seeds 1 and 2 in highway-env
 # (from their run directories, runs/<protocol>__larl__seed<N>)
-PROTOCOLS = three-lane challenging
 eval-larl:
-	for s in highway sumo; do for p in $(PROTOCOLS); do \
-		$(EVAL_LARL) --sim $$s --protocol $$p --checkpoint eval/checkpoints/larl-$$p/checkpoints/last.pt || exit 1; \
-	done; done
+	for s in highway sumo; do for p in $(PROTOCOLS); do $(EVAL_LARL) --sim $$s --protocol $$p || exit 1; done; done
 	$(PY) -m larl.report
 
 eval-larl-seeds:

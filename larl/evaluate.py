@@ -1,4 +1,4 @@
-"""Evaluate a decider on the paper's protocols: ``python -m larl.evaluate --sim highway --decider larl``.
+"""Evaluate a decider on the paper's protocols: ``python -m larl.evaluate --decider larl --protocol three-lane``.
 
 Each track is one seeded episode (seeds from ``eval/protocols.json``, the same for every decider
 and simulator). Before it, the spawn oracle (:mod:`larl.oracle`) drives the seed once with maximum
@@ -25,6 +25,7 @@ import json
 import os
 import sys
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from queue import Empty
@@ -37,13 +38,23 @@ from larl.deciders import DECIDERS, check_decider_checkpoint, decider_info, make
 from larl.metrics import METRICS_VERSION, lane_change_behaviour, step_record, summarise_tracks, track_metrics
 from larl.oracle import spawn_survivable
 from larl.paths import EVAL, RESULTS
-from larl.protocols import all_seeds, default_tracks, get_protocol, protocol_names
+from larl.protocols import all_seeds, default_tracks, get_protocol, protocol_names, protocol_of
 from larl.sims import simulator_info
 from larl.taxonomy import classify
 from larl.variants import VariantError, load_variant
 
-DEFAULT_CHECKPOINT = EVAL / "checkpoints" / "larl-lane-4-density-2.0" / "checkpoints" / "last.pt"
 RUNS = RESULTS / "runs"
+
+
+def default_checkpoint(decider: str, scenarios: Iterable[str]) -> Path:
+    """The shipped checkpoint of ``decider`` for ``scenarios``: ``eval/checkpoints/<decider>-<protocol>``,
+    seed 0 of its training on the protocol that holds them (``make ship-checkpoints``). ValueError when
+    they belong to two protocols: each protocol has its own checkpoint."""
+    protocols = sorted({protocol_of(scenario) for scenario in scenarios})
+    if len(protocols) != 1:
+        raise ValueError(f"the tracks belong to the protocols {' and '.join(protocols)}, each with its own "
+                         f"{decider} checkpoint: give --protocol (or scenarios of one protocol), or --checkpoint")
+    return EVAL / "checkpoints" / f"{decider}-{protocols[0]}" / "checkpoints" / "last.pt"
 
 
 @dataclass(frozen=True)
@@ -401,7 +412,9 @@ def parse_args(argv: list[str] | None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sim", default="highway", choices=SIMULATORS)
     parser.add_argument("--decider", default="larl", help=f"one of: {', '.join(DECIDERS)}")
-    parser.add_argument("--checkpoint", type=Path, default=DEFAULT_CHECKPOINT, help="LA-RL checkpoint (larl only)")
+    parser.add_argument("--checkpoint", type=Path, default=None,
+                        help="a trained decider's checkpoint (default: the shipped one of the tracks' protocol, "
+                             "eval/checkpoints/<decider>-<protocol>)")
     parser.add_argument("--protocol", default=None, help=f"one of: {', '.join(protocol_names())} (default: all)")
     parser.add_argument("--scenario", action="append", help="a scenario instead of a protocol (repeatable)")
     parser.add_argument("--tracks", type=int, default=None, help="only the first N tracks of each scenario")
@@ -452,24 +465,44 @@ def parse_args(argv: list[str] | None):
         except VariantError as error:
             parser.error(str(error))
     args.loaded_checkpoint = None
-    if info.checkpoint:  # a missing, corrupt or mismatched checkpoint fails here, before any writing
-        try:
-            args.loaded_checkpoint = check_decider_checkpoint(args.decider, args.checkpoint)
-        except (FileNotFoundError, ValueError) as error:
-            parser.error(str(error))
+    if info.checkpoint:  # before any writing
+        args.checkpoint, args.loaded_checkpoint = checked_checkpoint(parser, args.decider, args.checkpoint,
+                                                                     {t.scenario for t in args.selected})
     return args
 
 
+def checked_checkpoint(parser: argparse.ArgumentParser, decider: str, path: Path | None,
+                       scenarios: Iterable[str]) -> tuple[Path, dict]:
+    """``path`` (default: the shipped checkpoint of ``scenarios``' protocol) and its contents, checked to
+    belong to ``decider``: a missing, corrupt or mismatched file is ``parser``'s error (exit 2)."""
+    try:
+        path = path or default_checkpoint(decider, scenarios)
+        return path, check_decider_checkpoint(decider, path)
+    except (FileNotFoundError, ValueError) as error:
+        parser.error(str(error))
+
+
 def default_out(spec: RunSpec, protocol: str | None, scenarios: list[str] | None) -> Path:
+    """``eval/results/runs/<sim>__<decider>__<protocol or scenarios>[__<variant>…]``; a checkpoint other
+    than the protocol's shipped one adds its label."""
     scope = protocol or ("+".join(scenarios) if scenarios else "all")
     own_planner = spec.planner == decider_info(spec.decider).planner
     variant = ("" if own_planner else f"__{spec.planner}") + ("__compiled" if spec.compile else "")
     variant += "" if spec.offroad_fails else "__offroad-ok"
     if spec.variant is not None:
         variant += f"__traffic-{load_variant(spec.variant).name}"
-    if spec.checkpoint is not None and Path(spec.checkpoint).resolve() != DEFAULT_CHECKPOINT.resolve():
+    if spec.checkpoint is not None and not _is_shipped(spec, protocol, scenarios):
         variant += f"__{checkpoint_label(Path(spec.checkpoint))}"
     return RUNS / f"{spec.sim}__{spec.decider}__{scope}{variant}"
+
+
+def _is_shipped(spec: RunSpec, protocol: str | None, scenarios: list[str] | None) -> bool:
+    """Whether ``spec``'s checkpoint is the shipped one of the selected tracks' protocol."""
+    names = scenarios or [name for p in get_protocol(protocol or "all") for name in p.scenarios]
+    try:
+        return Path(spec.checkpoint).resolve() == default_checkpoint(spec.decider, names).resolve()
+    except ValueError:  # tracks of two protocols: no single shipped checkpoint
+        return False
 
 
 def checkpoint_label(path: Path) -> str:

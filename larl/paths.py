@@ -1,5 +1,5 @@
 """Where larl's data lies: the committed SUMO networks (``sumo_scenarios/``) and ``eval/`` (protocols,
-traffic variants, the default checkpoint, results). One place computes them.
+traffic variants, the shipped checkpoints, results). One place computes them.
 
 In a source checkout (an editable install included) they are the repository's own folders. A
 plain wheel (``pip install .``) carries the networks, protocols, variants and the default

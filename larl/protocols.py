@@ -46,6 +46,14 @@ def get_protocol(name: str, tracks: int | None = None) -> list[Protocol]:
     return protocols
 
 
+def protocol_of(scenario: str) -> str:
+    """The protocol that holds ``scenario`` (ValueError for one in none)."""
+    for name, spec in _load()["protocols"].items():
+        if scenario in spec["scenarios"]:
+            return name
+    raise ValueError(f"scenario {scenario!r} belongs to no protocol ({PROTOCOLS_FILE.name})")
+
+
 def all_seeds() -> tuple[int, ...]:
     """The whole committed seed list (track i of any scenario uses seed i)."""
     return tuple(_load()["seeds"])

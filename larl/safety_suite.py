@@ -44,6 +44,7 @@ from larl.step_log import bumper_gap
 
 SAFETY_DIR = RESULTS / "safety"
 CASE_DURATION = 10.0  # [s]
+SUITE_ROAD = "lane-3-density-1.0"  # the road the cases are placed on (their traffic is scripted: no density)
 LANES, EGO_LANE = 3, 1
 EVENT_TIME = 1.0  # [s] when the scripted manoeuvre starts
 ORACLE_STEP = 0.01  # [s] time grid of the oracle's open-loop check
@@ -226,7 +227,7 @@ def run_suite(sim: str, decider_name: str, families: list[str] | None = None, ch
     todo = [case for case in selected if case.name not in finished]
     if finished:
         print(f"resuming from {partial}: {len(selected) - len(todo)} of {len(selected)} cases already driven")
-    env = LARLEnv("lane-3-density-1.0", simulator=sim, planner=decider_info(decider_name).planner, vehicles_count=0,
+    env = LARLEnv(SUITE_ROAD, simulator=sim, planner=decider_info(decider_name).planner, vehicles_count=0,
                   duration=CASE_DURATION)
     decider = make_decider(decider_name, env.observation_space, env.action_space, checkpoint, compile=compile)
     rows = []
@@ -250,25 +251,23 @@ def run_suite(sim: str, decider_name: str, families: list[str] | None = None, ch
 
 
 def main(argv: list[str] | None = None) -> pd.DataFrame:
-    from larl.deciders import DECIDERS, check_decider_checkpoint, decider_info
-    from larl.evaluate import DEFAULT_CHECKPOINT
+    from larl.deciders import DECIDERS, decider_info
+    from larl.evaluate import checked_checkpoint
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sim", default="highway", choices=SIMULATORS)
     parser.add_argument("--decider", default="keep", choices=DECIDERS)
     parser.add_argument("--family", action="append", help=f"only these families (repeatable): {', '.join(FAMILIES)}")
-    parser.add_argument("--checkpoint", type=Path, default=DEFAULT_CHECKPOINT, help="LA-RL checkpoint (larl only)")
+    parser.add_argument("--checkpoint", type=Path, default=None,
+                        help=f"a trained decider's checkpoint (default: the shipped one of {SUITE_ROAD}'s protocol)")
     parser.add_argument("--compile", action="store_true", help="LA-RL: compile the frozen layers")
     parser.add_argument("--out", type=Path, default=None, help=f"CSV (default {SAFETY_DIR}/<sim>__<decider>.csv)")
     args = parser.parse_args(argv)
     for family in args.family or []:
         if family not in FAMILIES:
             parser.error(f"unknown case family {family!r}; known: {', '.join(FAMILIES)}")
-    if decider_info(args.decider).checkpoint:  # a missing, corrupt or mismatched checkpoint fails here
-        try:
-            check_decider_checkpoint(args.decider, args.checkpoint)
-        except (FileNotFoundError, ValueError) as error:
-            parser.error(str(error))
+    if decider_info(args.decider).checkpoint:
+        args.checkpoint, _ = checked_checkpoint(parser, args.decider, args.checkpoint, [SUITE_ROAD])
     out = args.out or SAFETY_DIR / f"{args.sim}__{args.decider}.csv"
     out.parent.mkdir(parents=True, exist_ok=True)
     partial = out.with_suffix(".partial.jsonl")

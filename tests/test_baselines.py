@@ -10,7 +10,7 @@ import torch
 from larl.baselines import BASELINES, BaselineDecider, ObservationBuilder, build_policy
 from larl.checkpoint import load_checkpoint, save_checkpoint
 from larl.env import LARLEnv, spaces
-from larl.evaluate import DEFAULT_CHECKPOINT
+from larl.evaluate import default_checkpoint
 from larl.evaluate import main as evaluate
 from larl.train import main as train
 
@@ -35,7 +35,8 @@ def test_a_baseline_trains_checkpoints_resumes_and_drives_both_simulators(algo, 
 
 def test_another_methods_checkpoint_is_refused(tmp_path, capsys):
     with pytest.raises(SystemExit):
-        evaluate(["--decider", "dqn-mlp", "--checkpoint", str(DEFAULT_CHECKPOINT), "--scenario", "lane-3-density-1.0",
+        evaluate(["--decider", "dqn-mlp", "--checkpoint", str(default_checkpoint("larl", ["lane-3-density-1.0"])),
+                  "--scenario", "lane-3-density-1.0",
                   "--tracks", "1", "--out", str(tmp_path / "x")])
     assert "is a checkpoint of ppo-llm, not of the dqn-mlp decider" in capsys.readouterr().err
     with pytest.raises(SystemExit):

@@ -12,7 +12,8 @@ from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT, DRBFSMConfig
 from larl.deciders import DECIDERS, check_decider_checkpoint, decider_info, make_decider
 from larl.drb_fsm import DRBFSMDecider
 from larl.env import LARLEnv, spaces
-from larl.evaluate import DEFAULT_CHECKPOINT
+from larl.evaluate import default_checkpoint
+from larl.protocols import get_protocol
 from larl.so_dm import SODMDecider
 from larl.state import encode
 from larl.trainers import trainer, training_algorithms
@@ -89,7 +90,8 @@ def test_zero_shot_logits_are_the_language_models_next_token_logits():
 def test_the_registry_names_what_each_decider_needs():
     assert decider_info("larl").checkpoint and decider_info("larl").llm
     assert decider_info("so-dm").planner == decider_info("drb-fsm").planner == "hard"
-    assert DEFAULT_CHECKPOINT.is_file()
+    shipped = [default_checkpoint("larl", [p.scenarios[0]]) for p in get_protocol("all")]
+    assert len(set(shipped)) == 2 and all(path.is_file() for path in shipped)  # one per protocol, committed
     with pytest.raises(ValueError, match="unknown decider 'dilu'"):
         decider_info("dilu")
     # training takes its methods from the same registry: --algo names, the method each trains
@@ -97,5 +99,5 @@ def test_the_registry_names_what_each_decider_needs():
     assert trainer("ppo-llm").reward == "larl" and trainer("dqn-cnn").reward == "simple"
     assert trainer("ppo-llm").observation_dim() == int(np.prod(spaces()[0].shape))
     with pytest.raises(ValueError, match="the keep decider is not trained"):
-        check_decider_checkpoint("keep", DEFAULT_CHECKPOINT)
+        check_decider_checkpoint("keep", shipped[0])
     assert np.array_equal(make_decider("keep", None, None).decide(np.zeros((3, 4))), [ACTION_KEEP] * 3)

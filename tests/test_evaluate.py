@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from larl.checkpoint import load_checkpoint, save_checkpoint
-from larl.evaluate import DEFAULT_CHECKPOINT, main, read_run
+from larl.evaluate import default_checkpoint, main, read_run
 from larl.report import build
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -64,6 +64,7 @@ def test_bad_input_is_a_clear_error_and_overwrites_nothing(tmp_path, capsys):
             main([*bad, "--out", str(tmp_path / "x")])
     for bad, message in ((["--decider", "keep", "--scenario", "lane-7-density-1.0"], "unknown scenario 'lane-7"),
                          (["--decider", "larl", "--checkpoint", str(tmp_path / "none.pt")], "no checkpoint at"),
+                         (["--decider", "larl", *SHORT], "the tracks belong to the protocols challenging"),
                          (["--decider", "keep", "--scenario", "lane-3-density-1.0", "--tracks", "101"],
                           "at most 100 tracks per scenario"),
                          (["--decider", "keep", "--scenario", "lane-3-density-1.0", "--video", "100"],
@@ -73,7 +74,7 @@ def test_bad_input_is_a_clear_error_and_overwrites_nothing(tmp_path, capsys):
             main([*bad, "--out", str(tmp_path / "x")])
         assert exit_info.value.code == 2 and f"error: {message}" in capsys.readouterr().err
 
-    trained = load_checkpoint(DEFAULT_CHECKPOINT)
+    trained = load_checkpoint(default_checkpoint("larl", ["lane-3-density-1.0"]))
     save_checkpoint(tmp_path / "other.pt", trainable=trained["trainable"], optimizer=None,
                     num_timesteps=trained["num_timesteps"], config=trained["config"],
                     observation_dim=trained["observation_dim"] + 10)  # as if trained on another layout
@@ -90,7 +91,7 @@ def test_bad_input_is_a_clear_error_and_overwrites_nothing(tmp_path, capsys):
 
 
 def test_committed_checkpoint_drives_a_challenging_episode(tmp_path):
-    assert DEFAULT_CHECKPOINT.is_file(), "the default LA-RL checkpoint is committed with the repository"
+    assert default_checkpoint("larl", ["lane-4-density-2.0"]).is_file(), "the protocols' checkpoints are committed"
     summary = main(["--decider", "larl", "--scenario", "lane-4-density-2.0", "--tracks", "1", "--duration", "12",
                     "--out", str(tmp_path / "larl")])  # 12 s of the 30-s track: LLM decisions are slow on AVX2 CPUs
     _, (track,) = read_run(tmp_path / "larl")
@@ -140,25 +141,28 @@ def test_video_and_report(tmp_path):
 
 def test_compiled_runs_never_share_a_directory_with_eager_ones():
     """Compiled kernels round differently from eager bf16, so ``--compile`` is part of the run's
-    configuration (its own hash and directory); the eager configuration's hash is unchanged by it,
-    and the committed compiled runs still resume."""
+    configuration (its own hash and directory); the eager configuration's hash is unchanged by it."""
     from larl.evaluate import RunSpec, default_out, run_config
 
-    checkpoint = load_checkpoint(DEFAULT_CHECKPOINT)
-    eager = RunSpec(sim="highway", decider="larl", checkpoint=str(DEFAULT_CHECKPOINT), planner="slack", duration=None)
+    shipped = default_checkpoint("larl", ["lane-4-density-2.0"])
+    checkpoint = load_checkpoint(shipped)
+    eager = RunSpec(sim="highway", decider="larl", checkpoint=str(shipped), planner="slack", duration=None)
     compiled = RunSpec(**{**eager.__dict__, "compile": True})
     assert run_config(eager, checkpoint)["hash"] != run_config(compiled, checkpoint)["hash"]
     assert "compiled_backbone" not in run_config(eager, checkpoint)
     assert default_out(compiled, "challenging", None).name == "highway__larl__challenging__compiled"
-    committed = default_out(compiled, None, None) / "config.json"
-    if committed.is_file():  # absent only while the metrics version's LA-RL runs are being redone
-        assert json.loads(committed.read_text())["hash"] == run_config(compiled, checkpoint)["hash"]
 
 
 def test_another_checkpoint_gets_its_own_run_directory():
+    """Each protocol's shipped checkpoint is its runs' default: another protocol's, or any other file,
+    is named in the directory."""
     from larl.evaluate import RunSpec, default_out
 
-    spec = RunSpec(sim="sumo", decider="larl", checkpoint=str(DEFAULT_CHECKPOINT), planner="slack", duration=None)
+    spec = RunSpec(sim="sumo", decider="larl", checkpoint=str(default_checkpoint("larl", ["lane-4-density-2.0"])),
+                   planner="slack", duration=None)
     assert default_out(spec, "challenging", None).name == "sumo__larl__challenging"
+    assert default_out(spec, None, ["lane-5-density-3.0"]).name == "sumo__larl__lane-5-density-3.0"
+    assert default_out(spec, "three-lane", None).name == "sumo__larl__three-lane__larl-challenging"
+    assert default_out(spec, "all", None).name == "sumo__larl__all__larl-challenging"
     other = RunSpec(**{**spec.__dict__, "checkpoint": "eval/checkpoints/larl-simple-reward/checkpoints/last.pt"})
     assert default_out(other, "challenging", None).name == "sumo__larl__challenging__larl-simple-reward"

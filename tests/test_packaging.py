@@ -12,14 +12,15 @@ ROOT = Path(__file__).resolve().parents[1]
 
 CHECK = """
 import larl, larl.paths as paths
-from larl.evaluate import DEFAULT_CHECKPOINT
+from larl.evaluate import default_checkpoint
 from larl.protocols import get_protocol
 from larl.sims.sumo_network import NetworkRequest, network_for
 from larl.variants import load_variant
 assert not paths.CHECKOUT and larl.__file__.startswith(sys.prefix), larl.__file__
 assert network_for(NetworkRequest(5)).is_file() and get_protocol("challenging")
 assert load_variant(paths.VARIANTS / "heavy-vehicles.toml").vehicle_types
-assert DEFAULT_CHECKPOINT.is_file(), DEFAULT_CHECKPOINT
+for protocol in get_protocol("all"):
+    assert default_checkpoint("larl", protocol.scenarios).is_file(), protocol.name
 """
 
 

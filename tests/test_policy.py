@@ -138,17 +138,18 @@ def test_checkpoint_round_trip_and_bad_checkpoints(env, policy, tmp_path):
 
 
 def test_trained_policy_decides_the_same_in_bf16_as_in_fp32():
-    from larl.evaluate import DEFAULT_CHECKPOINT
+    from larl.evaluate import default_checkpoint
 
     env = LARLEnv("lane-4-density-2.0", simulator="sumo")  # real states, cheaply
+    checkpoint = default_checkpoint("larl", ["lane-4-density-2.0"])
     try:
         obs, _ = env.reset(seed=3)
         states = [obs]
         for _ in range(11):
             obs, *_ = env.step(1)
             states.append(obs)
-        fast = load_policy(DEFAULT_CHECKPOINT, env.observation_space, env.action_space)
-        exact = load_policy(DEFAULT_CHECKPOINT, env.observation_space, env.action_space, dtype="float32")
+        fast = load_policy(checkpoint, env.observation_space, env.action_space)
+        exact = load_policy(checkpoint, env.observation_space, env.action_space, dtype="float32")
     finally:
         env.close()
     batch = np.asarray(states, dtype=np.float32)

@@ -28,7 +28,8 @@ import numpy as np
 import torch
 
 from larl.benchmarks.common import contention_sentence, cpu_contention, cpu_ticks, machine, write_report
-from larl.evaluate import DEFAULT_CHECKPOINT, Driver, RunSpec, Track
+from larl.deciders import decider_info
+from larl.evaluate import Driver, RunSpec, Track, default_checkpoint
 from larl.policy.backbone import Backbone
 from larl.policy.llama import MATRICES, pack_weight, packed_linear
 from larl.protocols import all_seeds
@@ -81,7 +82,8 @@ def timed_run(decider: str, tracks: list[Track], batch: int, duration: float,
               compile: bool = False) -> dict:
     """Drive ``tracks`` in groups of ``batch``; wall, simulator and planner seconds, decisions, the
     frozen layers' new tokens and calls (and, compiled, the backbone, for :func:`requirement`)."""
-    spec = RunSpec(sim="highway", decider=decider, checkpoint=str(DEFAULT_CHECKPOINT) if decider == "larl" else None,
+    checkpoint = default_checkpoint(decider, [SCENARIO]) if decider_info(decider).checkpoint else None
+    spec = RunSpec(sim="highway", decider=decider, checkpoint=None if checkpoint is None else str(checkpoint),
                    planner="slack", duration=duration, compile=compile)
     driver = Driver(spec)
     totals = {"new_tokens": 0, "frozen_calls": 0}

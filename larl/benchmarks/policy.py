@@ -43,7 +43,7 @@ from larl.benchmarks.common import contention_sentence, cpu_contention, cpu_tick
 from larl.checkpoint import load_checkpoint
 from larl.config import ACTION_KEEP
 from larl.env import LARLEnv
-from larl.evaluate import DEFAULT_CHECKPOINT
+from larl.evaluate import default_checkpoint
 from larl.policy.actor_critic import LLMActorCriticPolicy
 from larl.policy.llama import PARAMETERS
 from larl.policy.reference import load_model, reference_features
@@ -56,10 +56,12 @@ COMPILED = "the same, frozen layers compiled, int8 weights (`--compile`)"
 COMPILED_WEIGHTS = {"bf16": "the same, frozen layers compiled, bf16 weights",
                     "int4": "the same, frozen layers compiled, int4 weights"}
 BLOCK = 8  # consecutive observations a variant decides in one turn
+SCENARIO = "lane-4-density-2.0"  # where the observations are recorded
+CHECKPOINT = default_checkpoint("larl", [SCENARIO])  # the trained heads: the shipped checkpoint of its protocol
 
 
 def record_observations(n: int) -> tuple[LARLEnv, np.ndarray]:
-    env = LARLEnv("lane-4-density-2.0")
+    env = LARLEnv(SCENARIO)
     obs, _ = env.reset(seed=0)
     observations = [obs]
     while len(observations) < n:
@@ -294,14 +296,14 @@ def training_peak_rss_mib(steps: int) -> float:
 
 def load_seconds() -> tuple[float, float]:
     """Process start to a built policy, in seconds, fresh processes: (first run: an untrained
-    policy with the GGUF conversion into an empty cache; later run: the default checkpoint
+    policy with the GGUF conversion into an empty cache; later run: the shipped checkpoint
     loaded for evaluation, as ``larl.evaluate`` does)."""
     first = ("import time; t = time.perf_counter(); from larl.env import spaces; "
              "from larl.policy.actor_critic import LLMActorCriticPolicy as P; "
              "P(*spaces(), lambda _: 0.0); print(time.perf_counter() - t)")
     later = ("import time; t = time.perf_counter(); from larl.env import spaces; "
-             "from larl.policy.actor_critic import load_policy; from larl.evaluate import DEFAULT_CHECKPOINT; "
-             "load_policy(DEFAULT_CHECKPOINT, *spaces()); print(time.perf_counter() - t)")
+             f"from larl.policy.actor_critic import load_policy; load_policy({str(CHECKPOINT)!r}, *spaces()); "
+             "print(time.perf_counter() - t)")
 
     def run(code: str, **env: str) -> float:
         result = subprocess.run([sys.executable, "-c", code], env={**os.environ, **env}, check=True,
@@ -318,7 +320,7 @@ def compiled_policies(env: LARLEnv) -> tuple[LLMActorCriticPolicy, dict[str, LLM
     unpacked weights, compiled (int8) and compiled with each of ``COMPILED_WEIGHTS``; plus the
     compilation facts (seconds, what was compiled)."""
     fast = policy_for(env, "bfloat16")
-    fast.load_trainable_state_dict(load_checkpoint(DEFAULT_CHECKPOINT)["trainable"])  # the trained policy
+    fast.load_trainable_state_dict(load_checkpoint(CHECKPOINT)["trainable"])  # the trained policy
     policies = {"fast fresh": policy_for(env, "bfloat16"), "fp32": policy_for(env, "float32"),
                 "unpacked": policy_for(env, "bfloat16"), "compiled": policy_for(env, "bfloat16"),
                 **{weights: policy_for(env, "bfloat16") for weights in COMPILED_WEIGHTS}}
@@ -404,10 +406,10 @@ def report_lines(r: dict) -> list[str]:
         "# Policy benchmark (`make bench-policy`)",
         "",
         f"Machine: {r['machine']}. Command: `make bench-policy` (`python -m larl.benchmarks.policy`).",
-        f"{r['observations']} observations from `lane-4-density-2.0`; scenario suffix median "
+        f"{r['observations']} observations from `{SCENARIO}`; scenario suffix median "
         f"{np.median(r['suffix_tokens']):.0f} tokens (prefix cached), of which consecutive decisions share a "
         f"median {r['reused_share']:.0%} with the previous one. {contention_sentence(r['cpu'])} Variants take "
-        f"turns on blocks of {BLOCK} consecutive observations; the heads are the default checkpoint's.",
+        f"turns on blocks of {BLOCK} consecutive observations; the heads are those of {CHECKPOINT.parent.parent.name}.",
         "",
         "## Decision latency, batch 1 (observation → action probabilities)",
         "",
@@ -444,7 +446,7 @@ def report_lines(r: dict) -> list[str]:
         f"Memoised frozen activations: {memo:.2f} s; recomputing the backbone per minibatch: {recompute:.2f} s "
         f"(**{recompute / memo:.1f}x**).",
         "",
-        "## End-to-end training (`lane-4-density-2.0`, one env unless stated, 256 steps per env, rollouts of 128, "
+        f"## End-to-end training (`{SCENARIO}`, one env unless stated, 256 steps per env, rollouts of 128, "
         "10 epochs)",
         "",
         "| simulator, frozen layers | env steps/s | vs default | 40,000 steps [h] | simulator | planner | "
