@@ -2,8 +2,8 @@
 traffic variants, the shipped checkpoints, results). One place computes them.
 
 In a source checkout (an editable install included) they are the repository's own folders. A
-plain wheel (``pip install .``) carries the networks, protocols, variants and the default
-checkpoint as data files under ``<prefix>/share/larl/`` (``pyproject.toml``'s
+plain wheel (``pip install .``) carries the networks, protocols, variants and the protocols'
+checkpoints as data files under ``<prefix>/share/larl/`` (``pyproject.toml``'s
 ``tool.setuptools.data-files``); results are then written under ``./eval/results`` of the
 working directory.
 """

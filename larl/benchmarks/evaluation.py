@@ -82,8 +82,8 @@ def timed_run(decider: str, tracks: list[Track], batch: int, duration: float,
               compile: bool = False) -> dict:
     """Drive ``tracks`` in groups of ``batch``; wall, simulator and planner seconds, decisions, the
     frozen layers' new tokens and calls (and, compiled, the backbone, for :func:`requirement`)."""
-    checkpoint = default_checkpoint(decider, [SCENARIO]) if decider_info(decider).checkpoint else None
-    spec = RunSpec(sim="highway", decider=decider, checkpoint=None if checkpoint is None else str(checkpoint),
+    checkpoint = str(default_checkpoint(decider, [SCENARIO])) if decider_info(decider).checkpoint else None
+    spec = RunSpec(sim="highway", decider=decider, checkpoint=checkpoint,
                    planner="slack", duration=duration, compile=compile)
     driver = Driver(spec)
     totals = {"new_tokens": 0, "frozen_calls": 0}
