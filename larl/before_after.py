@@ -3,8 +3,8 @@ before/after table: ``python -m larl.before_after --ref adca6e6``.
 
 The version-1 run directories were removed from the tree when the safety layer changed the
 planner and the metrics (the report never mixes versions); git keeps them. This extracts their
-per-track outcome (simulator, decider, planner variant, the checkpoint's training reward,
-scenario, track index, success) from the commit ``--ref`` into :data:`BEFORE_FILE`, which
+per-track outcome (simulator, decider, planner variant, the checkpoint's training reward and
+digest, scenario, track index, success) from the commit ``--ref`` into :data:`BEFORE_FILE`, which
 ``make report`` pairs with today's runs over the same seeds.
 """
 
@@ -36,7 +36,8 @@ def extract(ref: str, out: Path = BEFORE_FILE) -> pd.DataFrame:
             config, tracks = read_run(config_file.parent)
             run = {"sim": config["sim"], "decider": config["decider"],
                    "planner_variant": config.get("planner_variant", "slack"),
-                   "training_reward": (config.get("checkpoint_training") or {}).get("reward", "")}
+                   "training_reward": (config.get("checkpoint_training") or {}).get("reward", ""),
+                   "checkpoint_sha256": config.get("checkpoint_sha256") or ""}
             rows += [{**run, "scenario": t["scenario"], "index": t["index"], "success": bool(t["metrics"]["success"])}
                      for t in tracks]
     frame = pd.DataFrame(rows).sort_values(["sim", "decider", "planner_variant", "training_reward", "scenario",

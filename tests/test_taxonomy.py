@@ -54,20 +54,24 @@ def test_the_stored_column_layout_is_classified_like_the_records():
     assert classify(columns, True, DT) == classify(records, True, DT) == "ego rear-ended"
 
 
-def test_report_pairs_before_and_after_over_the_same_seeds(tmp_path):
+def test_report_pairs_before_and_after_over_the_same_seeds_and_checkpoint(tmp_path):
     import pandas as pd
 
     from larl.report import before_after_table, taxonomy_table
 
     before = tmp_path / "before.csv"
-    pd.DataFrame({"sim": "highway", "decider": "keep", "planner_variant": "slack", "training_reward": "",
-                  "scenario": "lane-3-density-3.0", "index": [0, 1, 2, 3], "success": [True, False, False, True]}
-                 ).to_csv(before, index=False)
-    now = pd.DataFrame({"sim": "highway", "method": "Lane keep + MPC", "scenario": "lane-3-density-3.0",
-                        "index": [0, 1, 2], "success": [True, True, False], "spawn_survivable": [True, True, False],
-                        "failure_class": [None, None, "spawn conflict"], "reversing": False, "unsolvable_steps": 0,
-                        "success_steps": [300, 300, 3]})
-    (row,) = before_after_table(now, before).itertuples(index=False)
+    keep = {"decider": "keep", "training_reward": "", "checkpoint_sha256": ""}
+    larl = {"decider": "larl", "training_reward": "larl", "checkpoint_sha256": "0123456789abcdef"}
+    pd.concat([pd.DataFrame({"sim": "highway", **who, "planner_variant": "slack", "scenario": "lane-3-density-3.0",
+                             "index": [0, 1, 2, 3], "success": [True, False, False, True]}) for who in (keep, larl)]
+              ).to_csv(before, index=False)
+    common = {"sim": "highway", "scenario": "lane-3-density-3.0", "index": [0, 1, 2], "success": [True, True, False],
+              "spawn_survivable": [True, True, False], "failure_class": [None, None, "spawn conflict"],
+              "reversing": False, "unsolvable_steps": 0, "success_steps": [300, 300, 3]}
+    now = pd.DataFrame({"method": "Lane keep + MPC", "checkpoint": "", **common})
+    retrained = pd.DataFrame({"method": "LA-RL", "checkpoint": "fedcba9876543210", **common})  # another policy
+    (row,) = before_after_table(pd.concat([now, retrained]), before).itertuples(index=False)
+    assert row[1] == "Lane keep + MPC"  # LA-RL's tracks now come from another checkpoint: not paired
     assert (row[3], row[4], row[5], row[6]) == (3, "33.3", "66.7", "+33.3")  # track 3 is not paired
     (tax,) = taxonomy_table(now, ["lane-3-density-3.0"]).to_dict("records")
     assert tax["Failed"] == 1 and tax["spawn conflict"] == 1 and tax["Unsurvivable seeds"] == 1
