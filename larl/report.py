@@ -118,8 +118,8 @@ def load_tracks(runs: Path = RUNS, shortened: bool = False) -> pd.DataFrame:
                                  f"runs: {source[key].name} and {out.name}; remove one")
             source[key] = out
             rows.append({"sim": key[0], "method": key[1], "scenario": key[2], "index": key[3], "training_seed": seed,
-                         "traffic": traffic, "run": out.name, "checkpoint": config.get("checkpoint_sha256") or "",
-                         **t["metrics"]})
+                         "traffic": traffic, "run": out.name,
+                         "checkpoint_sha256": config.get("checkpoint_sha256") or "", **t["metrics"]})
     return pd.DataFrame(rows)
 
 
@@ -353,11 +353,10 @@ def before_after_table(tracks: pd.DataFrame, before_file: Path = BEFORE_FILE) ->
     if "checkpoint_sha256" not in before:
         raise ValueError(f"{before_file} predates the checkpoint column: regenerate it (python -m larl.before_after "
                          "--ref <the commit of the version-1 runs>)")
-    before = before.rename(columns={"checkpoint_sha256": "checkpoint"})
     before["method"] = [method_label({"decider": r.decider, "planner_variant": r.planner_variant,
                                       "checkpoint_training": {"reward": r.training_reward}})
                         for r in before.itertuples()]
-    keys = ["sim", "method", "checkpoint", "scenario", "index"]
+    keys = ["sim", "method", "checkpoint_sha256", "scenario", "index"]
     paired = tracks[keys + ["success"]].merge(before[keys + ["success"]], on=keys, suffixes=("", "_before"))
     rows = []
     order = {s: i for i, s in enumerate(s for p in get_protocol("all") for s in p.scenarios)}

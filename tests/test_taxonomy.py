@@ -68,8 +68,8 @@ def test_report_pairs_before_and_after_over_the_same_seeds_and_checkpoint(tmp_pa
     common = {"sim": "highway", "scenario": "lane-3-density-3.0", "index": [0, 1, 2], "success": [True, True, False],
               "spawn_survivable": [True, True, False], "failure_class": [None, None, "spawn conflict"],
               "reversing": False, "unsolvable_steps": 0, "success_steps": [300, 300, 3]}
-    now = pd.DataFrame({"method": "Lane keep + MPC", "checkpoint": "", **common})
-    retrained = pd.DataFrame({"method": "LA-RL", "checkpoint": "fedcba9876543210", **common})  # another policy
+    now = pd.DataFrame({"method": "Lane keep + MPC", "checkpoint_sha256": "", **common})
+    retrained = pd.DataFrame({"method": "LA-RL", "checkpoint_sha256": "fedcba9876543210", **common})  # another policy
     (row,) = before_after_table(pd.concat([now, retrained]), before).itertuples(index=False)
     assert row[1] == "Lane keep + MPC"  # LA-RL's tracks now come from another checkpoint: not paired
     assert (row[3], row[4], row[5], row[6]) == (3, "33.3", "66.7", "+33.3")  # track 3 is not paired
