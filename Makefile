@@ -7,7 +7,8 @@ PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 
 .PHONY: setup test lint bench bench-core bench-policy bench-sims bench-eval sumo-networks eval-sumo eval-highway eval-cross \
-	eval-ablation eval-safety eval-robustness eval-larl eval-larl-seeds report train-three-lane train-challenging train-simple-reward train-baselines ship-checkpoints reward-ranking
+	eval-ablation eval-safety eval-robustness eval-larl eval-larl-seeds report train-three-lane train-challenging train-simple-reward train-baselines ship-checkpoints reward-ranking \
+	train-plus-three-lane train-plus-challenging eval-larl-plus
 
 setup:
 	$(PYTHON) -m venv $(VENV)
@@ -100,6 +101,11 @@ resume = $(if $(wildcard $(1)/checkpoints/last.pt),--resume,)
 train-three-lane train-challenging: train-%:
 	$(TRAIN) --scenario $* --out runs/$*__larl__seed$(SEED) $(call resume,runs/$*__larl__seed$(SEED))
 
+# LA-RL+ (larl-plus, beyond the paper: γ = LONG_HORIZON_GAMMA, larl/config.py), the same per protocol and seed
+train-plus-three-lane train-plus-challenging: train-plus-%:
+	$(TRAIN) --method larl-plus --scenario $* --out runs/$*__larl-plus__seed$(SEED) \
+		$(call resume,runs/$*__larl-plus__seed$(SEED))
+
 # the simple-reward ablation (Table III): LA-RL trained with highway-env's reward on the challenging mix
 train-simple-reward:
 	$(TRAIN) --scenario challenging --reward simple --out runs/challenging__larl-simple-reward__seed$(SEED) \
@@ -114,18 +120,26 @@ train-baselines:
 		$(PY) -m larl.train --algo $$a --sim highway --scenario $$p --timesteps $(BASELINE_STEPS) --seed $(SEED) \
 		--out $$out $$( [ -f $$out/checkpoints/last.pt ] && echo --resume ) || exit 1; done; done
 
-# seed 0 of each protocol's run → eval/checkpoints/larl-<protocol>, and of the simple-reward ablation's
-# (no optimizer state)
+# seed 0 of each protocol's run → eval/checkpoints/<method>-<protocol> (LA-RL; LA-RL+ where trained), and of
+# the simple-reward ablation's (no optimizer state)
 ship-checkpoints:
 	for p in $(PROTOCOLS); do $(PY) -m larl.ship runs/$${p}__larl__seed0 eval/checkpoints/larl-$${p} --replace \
 		--seeds-note "Training seeds 1 and 2 of this protocol: \`make train-$$p SEED=1\` and \`SEED=2\` (not shipped)." \
 		|| exit 1; done
+	for p in $(PROTOCOLS); do if [ -d runs/$${p}__larl-plus__seed0 ]; then \
+		$(PY) -m larl.ship runs/$${p}__larl-plus__seed0 eval/checkpoints/larl-plus-$${p} --replace || exit 1; \
+		else echo "LA-RL+ $$p not trained yet (make train-plus-$$p): not shipped"; fi; done
 	$(PY) -m larl.ship runs/challenging__larl-simple-reward__seed0 eval/checkpoints/larl-simple-reward-challenging --replace
 
 # each protocol's shipped checkpoint on its protocol in both simulators; training seeds 1 and 2 in highway-env
 # (from their run directories, runs/<protocol>__larl__seed<N>)
 eval-larl:
 	for s in highway sumo; do for p in $(PROTOCOLS); do $(EVAL_LARL) --sim $$s --protocol $$p || exit 1; done; done
+	$(PY) -m larl.report
+
+eval-larl-plus:  # LA-RL+'s shipped checkpoints, each on its protocol in both simulators
+	for s in highway sumo; do for p in $(PROTOCOLS); do $(EVAL) --decider larl-plus --compile --sim $$s --protocol $$p \
+		|| exit 1; done; done
 	$(PY) -m larl.report
 
 eval-larl-seeds:

@@ -387,6 +387,13 @@ class PPOConfig:
     max_grad_norm: float = 0.5  # SB3's default
 
 
+# [choice] LA-RL+ (beyond the paper, ``larl-plus``): the paper's γ = 0.8 is highway-env's customary
+# discount for its 1-Hz decisions, a horizon of 1/(1 − γ) = 5 decisions = 5 s; at the paper's 5-Hz
+# decisions it discounts a lane change's pay-off (the faster lane reached ~2.5 s = 12 decisions later)
+# by 0.8^12 ≈ 0.07. The same 5-s horizon at Δt = CONTROL_STEP is γ = 0.8^Δt ≈ 0.956 per decision.
+LONG_HORIZON_GAMMA = round(PPOConfig.gamma ** CONTROL_STEP, 3)
+
+
 # [choice] how ``--compile`` holds the frozen layers' weights: int8 (larl.policy.int8), the fastest
 # of int8 / bf16 / int4 on the project's 2-core CPU (``make bench-policy``)
 COMPILED_WEIGHTS = "int8"

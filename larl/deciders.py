@@ -6,6 +6,9 @@ entry names its training algorithm and :class:`larl.trainers.Trainer`, which ``l
 and the checkpoint checks use):
 
 - ``larl``: the LLM actor-critic from a checkpoint (greedy action, one batched model call);
+- ``larl-plus``: the same, trained with a change the paper does not make (``DeciderInfo.training``:
+  γ = ``LONG_HORIZON_GAMMA``, the paper's 5-s discount horizon at its 5-Hz decisions), a named
+  configuration with its own checkpoints and rows, never passed off as the paper's;
 - ``keep``: always lane keep (the planner alone, car-following);
 - ``rule``: a gap-acceptance overtaking rule — when the leader in the ego's lane is within
   ``RuleConfig.lookahead`` and slower than the ego, change to the adjacent lane (left first) whose
@@ -24,13 +27,13 @@ decider with memory (a state machine) keeps one memory per episode; the others i
 from __future__ import annotations
 
 from collections.abc import Callable, Hashable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
 
 import numpy as np
 
-from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT, RuleConfig
+from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT, LONG_HORIZON_GAMMA, PPOConfig, RuleConfig
 from larl.reward import longitudinal_gap_ttc
 from larl.state import TrafficState, decode
 
@@ -133,6 +136,9 @@ class DeciderInfo:
     actions: str = "lateral"  # its action layer (larl.action_layers): lateral decisions, or meta-actions
     algo: str | None = None  # its training algorithm (larl.train --algo, the checkpoint's method); None: not trained
     trainer: Callable[[str], object] | None = None  # algo -> its larl.trainers.Trainer
+    # the training options (larl.train.TrainArgs fields) that define this configuration of its algo:
+    # ``larl.train --method`` applies them, and a checkpoint trained otherwise is refused
+    training: dict[str, object] = field(default_factory=dict)
 
 
 def _policy(observation_space, action_space, checkpoint: Path | None, compile: bool) -> Decider:
@@ -184,7 +190,10 @@ def _baseline_info(label: str, algo: str) -> DeciderInfo:
 
 
 REGISTRY: dict[str, DeciderInfo] = {
-    "larl": DeciderInfo("LA-RL", _policy, checkpoint=True, llm=True, algo="ppo-llm", trainer=_llm_trainer),
+    "larl": DeciderInfo("LA-RL", _policy, checkpoint=True, llm=True, algo="ppo-llm", trainer=_llm_trainer,
+                        training={"gamma": PPOConfig.gamma}),
+    "larl-plus": DeciderInfo(f"LA-RL+ (γ = {LONG_HORIZON_GAMMA:g})", _policy, checkpoint=True, llm=True,
+                             algo="ppo-llm", trainer=_llm_trainer, training={"gamma": LONG_HORIZON_GAMMA}),
     "keep": DeciderInfo("Lane keep + MPC", lambda *_: KeepDecider()),
     "rule": DeciderInfo("Rule (gap acceptance) + MPC", lambda *_: RuleDecider()),
     "so-dm": DeciderInfo("SO-DM System", _so_dm, planner="hard"),
@@ -218,7 +227,20 @@ def check_decider_checkpoint(name: str, path: Path) -> dict:
     if method != info.algo:
         raise ValueError(f"{path} is a checkpoint of {method}, not of the {name} decider")
     info.trainer(info.algo).check_observation(checkpoint, path)
+    for option, value in trained_differently(info, checkpoint["config"].get("args", {})).items():
+        raise ValueError(f"{path} was trained with {option} = {value}; the {name} decider is defined with "
+                         f"{option} = {info.training[option]}")  # the first mismatch
     return checkpoint
+
+
+def trained_differently(info: DeciderInfo, args: dict) -> dict[str, object]:
+    """The options of ``info.training`` that a run's saved ``args`` (``larl.train.TrainArgs`` as a dict)
+    set otherwise, with their saved values (an option the args predate: its default)."""
+    from larl.train import TrainArgs
+
+    defaults = TrainArgs()
+    saved = {option: args.get(option, getattr(defaults, option)) for option in info.training}
+    return {option: value for option, value in saved.items() if value != info.training[option]}
 
 
 def decider_label(name: str) -> str:

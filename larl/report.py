@@ -373,7 +373,8 @@ def methods_table() -> pd.DataFrame:
     return pd.DataFrame([{"`--decider`": f"`{name}`", "Method": info.label,
                           "Checkpoint": "yes" if info.checkpoint else "no",
                           "Language model": "yes" if info.llm else "no", "Planner": info.planner
-                          if info.actions == "lateral" else "none (meta-actions)", "Actions": info.actions}
+                          if info.actions == "lateral" else "none (meta-actions)", "Actions": info.actions,
+                          "Trained with": ", ".join(f"{k} = {v}" for k, v in info.training.items()) or "–"}
                          for name, info in REGISTRY.items()])
 
 

@@ -34,7 +34,7 @@ from larl.config import PLANNER_VARIANTS, REWARDS, SIMULATORS, PPOConfig
 from larl.prompt import PROMPT_VARIANTS
 from larl.scenario_mix import parse_scenarios
 from larl.tables import markdown_table
-from larl.trainers import Trainer, trainer, training_algorithms
+from larl.trainers import ALGORITHM_OPTIONS, Trainer, trainer, training_algorithms
 from larl.variants import load_variant
 
 CHECKPOINT = Path("checkpoints") / "last.pt"
@@ -45,6 +45,9 @@ SAVE_EVERY = 1000  # [steps] at most this far apart between checkpoints (PPO: af
 class TrainArgs:
     algo: str = field(default="ppo-llm", metadata={
         "help": "training algorithm: ppo-llm (LA-RL) or an RL baseline on meta-actions (larl.trainers)"})
+    method: str = field(default="", metadata={
+        "help": "a registered method (larl.deciders) whose defining training options apply, e.g. larl-plus "
+                "(ppo-llm with γ = LONG_HORIZON_GAMMA); default: --algo's own, with the options given"})
     sim: str = field(default="highway", metadata={"help": f"simulator: {', '.join(SIMULATORS)}"})
     scenario: str = field(default="lane-4-density-2.0", metadata={
         "help": "scenario, comma-separated scenarios or a protocol (three-lane, challenging); one is drawn per "
@@ -66,6 +69,7 @@ class TrainArgs:
     n_steps: int = field(default=PPOConfig.n_steps, metadata={"help": "rollout length per environment"})
     n_epochs: int = field(default=PPOConfig.n_epochs, metadata={"help": "PPO epochs per update"})
     ent_coef: float = field(default=PPOConfig.ent_coef, metadata={"help": "entropy coefficient c2 (paper: 0)"})
+    gamma: float = field(default=PPOConfig.gamma, metadata={"help": "discount γ per decision (paper: 0.8)"})
     prompt: str = field(default="paper", metadata={"help": f"prompt variant: {', '.join(PROMPT_VARIANTS)}"})
     resume: bool = field(default=False, metadata={"help": "continue the run in --out from its last checkpoint"})
     compile: bool = field(default=False, metadata={"help": "compile the frozen layers (TorchInductor: minutes of "
@@ -88,12 +92,17 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
     for name in ("vehicles_count", "duration", "ent_coef"):
         if getattr(args, name) < 0:
             parser.error(f"--{name.replace('_', '-')} must be >= 0, got {getattr(args, name)}")
+    if not 0 < args.gamma <= 1:
+        parser.error(f"--gamma must be in (0, 1], got {args.gamma}")
     try:
+        apply_method(args)
         method = trainer(args.algo)
     except ValueError as error:
         parser.error(str(error))
-    if args.compile and not method.compiles:
-        parser.error(f"--compile applies to a language model's frozen layers; {args.algo} has none")
+    defaults = TrainArgs()
+    for name in ALGORITHM_OPTIONS:
+        if name not in method.options and getattr(args, name) != getattr(defaults, name):
+            parser.error(f"--{name.replace('_', '-')} does not apply to {args.algo}")
     args.reward = args.reward or method.reward
     for name, known in (("sim", SIMULATORS), ("reward", REWARDS), ("planner", PLANNER_VARIANTS),
                         ("prompt", PROMPT_VARIANTS)):
@@ -114,6 +123,27 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
     except ValueError as error:  # VariantError included
         parser.error(str(error))
     return args
+
+
+def apply_method(args: TrainArgs) -> None:
+    """With ``--method``: its algorithm and the training options that define it (``DeciderInfo.training``)
+    set in ``args``; a ``ValueError`` when an option given contradicts them or the method is not trained."""
+    if not args.method:
+        return
+    from larl.deciders import decider_info
+
+    info, defaults = decider_info(args.method), TrainArgs()
+    if info.algo is None:
+        raise ValueError(f"the {args.method} decider is not trained: it has no --method to train")
+    if args.algo not in (defaults.algo, info.algo):
+        raise ValueError(f"--method {args.method} trains with --algo {info.algo}, not {args.algo}")
+    args.algo = info.algo
+    for option, value in info.training.items():
+        given = getattr(args, option)
+        if given not in (getattr(defaults, option), value):
+            raise ValueError(f"--{option.replace('_', '-')} {given} contradicts --method {args.method}, "
+                             f"defined with {option} = {value}")
+        setattr(args, option, value)
 
 
 def make_env(args: TrainArgs):
@@ -290,7 +320,7 @@ def resolve_run(args: TrainArgs) -> tuple[TrainArgs, Path, dict | None]:
         return (dataclasses.replace(saved, timesteps=args.timesteps, resume=True, out=str(out), compile=args.compile),
                 out, checkpoint)
     name = args.scenario.replace(",", "+")
-    method = training_algorithms()[args.algo]
+    method = args.method or training_algorithms()[args.algo]
     out = Path(args.out or f"runs/{name}__{method}__{args.seed}__{time.strftime('%Y%m%d-%H%M%S')}")
     if (out / CHECKPOINT).exists():
         raise SystemExit(f"{out} already holds a run; pass --resume to continue it or choose another --out")

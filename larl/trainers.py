@@ -36,13 +36,19 @@ def _mix(args: TrainArgs, **kwargs) -> ScenarioMix:
                        planner=args.planner, variant=args.variant or None, **overrides, **kwargs)
 
 
+# larl.train options (TrainArgs fields) that only some algorithms honour (Trainer.options); another
+# algorithm given one of them away from its default is a command-line error
+ALGORITHM_OPTIONS = ("model", "trainable_layers", "dtype", "n_steps", "n_epochs", "ent_coef", "gamma", "prompt",
+                     "compile")
+
+
 class Trainer:
     """One training algorithm. ``save_every_update``: checkpoints after every update (PPO) rather
     than every ``larl.train.SAVE_EVERY`` steps (DQN updates at every step)."""
 
     algo: str
     reward: str  # the default reward (config.REWARDS)
-    compiles: bool = False  # --compile applies
+    options: tuple[str, ...] = ()  # the ALGORITHM_OPTIONS it honours
     save_every_update: bool = True
 
     def env(self, args: TrainArgs) -> gym.Env:
@@ -76,7 +82,7 @@ class Trainer:
 
 
 class LLMTrainer(Trainer):
-    algo, reward, compiles = "ppo-llm", "larl", True
+    algo, reward, options = "ppo-llm", "larl", ALGORITHM_OPTIONS
 
     def env(self, args: TrainArgs) -> gym.Env:
         return Monitor(_mix(args))
@@ -92,7 +98,7 @@ class LLMTrainer(Trainer):
 
         ppo = PPOConfig()
         model = PPO(LLMActorCriticPolicy, env, learning_rate=ppo.learning_rate, n_steps=args.n_steps,
-                    batch_size=ppo.batch_size, n_epochs=args.n_epochs, gamma=ppo.gamma, gae_lambda=ppo.gae_lambda,
+                    batch_size=ppo.batch_size, n_epochs=args.n_epochs, gamma=args.gamma, gae_lambda=ppo.gae_lambda,
                     clip_range=ppo.clip_range, vf_coef=ppo.vf_coef, ent_coef=args.ent_coef,
                     max_grad_norm=ppo.max_grad_norm, policy_kwargs=self.policy_kwargs(args), seed=args.seed,
                     device="cpu", verbose=0)
@@ -142,10 +148,14 @@ class BaselineTrainer(Trainer):
 
 
 def training_algorithms() -> dict[str, str]:
-    """Each training algorithm's name (``--algo``) → the registered method (decider) it trains."""
+    """Each training algorithm's name (``--algo``) → the registered method (decider) it trains by default."""
     from larl.deciders import REGISTRY
 
-    return {info.algo: name for name, info in REGISTRY.items() if info.algo}
+    known: dict[str, str] = {}
+    for name, info in REGISTRY.items():
+        if info.algo:
+            known.setdefault(info.algo, name)  # its first entry: the others are named configurations of it
+    return known
 
 
 def trainer(algo: str) -> Trainer:

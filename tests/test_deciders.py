@@ -8,7 +8,8 @@ import pytest
 import torch
 
 from larl.baselines import BASELINES
-from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT, DRBFSMConfig
+from larl.checkpoint import load_checkpoint, save_checkpoint
+from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT, LONG_HORIZON_GAMMA, DRBFSMConfig
 from larl.deciders import DECIDERS, check_decider_checkpoint, decider_info, make_decider
 from larl.drb_fsm import DRBFSMDecider
 from larl.env import LARLEnv, spaces
@@ -100,4 +101,19 @@ def test_the_registry_names_what_each_decider_needs():
     assert trainer("ppo-llm").observation_dim() == int(np.prod(spaces()[0].shape))
     with pytest.raises(ValueError, match="the keep decider is not trained"):
         check_decider_checkpoint("keep", shipped[0])
+
+
+def test_a_named_configuration_takes_only_checkpoints_trained_as_it_is_defined(tmp_path):
+    shipped = default_checkpoint("larl", ["lane-3-density-1.0"])
+    assert "gamma" not in load_checkpoint(shipped)["config"]["args"]  # predates the option: the paper's 0.8
+    check_decider_checkpoint("larl", shipped)
+    with pytest.raises(ValueError, match="with gamma = 0.8; the larl-plus decider is defined with gamma = 0.956"):
+        check_decider_checkpoint("larl-plus", shipped)
+    checkpoint = load_checkpoint(shipped)
+    checkpoint["config"]["args"]["gamma"] = LONG_HORIZON_GAMMA
+    plus = save_checkpoint(tmp_path / "plus.pt", **{k: checkpoint[k] for k in (
+        "trainable", "optimizer", "num_timesteps", "config", "observation_dim")})
+    check_decider_checkpoint("larl-plus", plus)
+    with pytest.raises(ValueError, match="the larl decider is defined with gamma = 0.8"):
+        check_decider_checkpoint("larl", plus)
     assert np.array_equal(make_decider("keep", None, None).decide(np.zeros((3, 4))), [ACTION_KEEP] * 3)

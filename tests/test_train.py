@@ -6,6 +6,7 @@ import pytest
 import torch
 
 from larl.checkpoint import load_checkpoint
+from larl.config import LONG_HORIZON_GAMMA, PPOConfig
 from larl.env import spaces
 from larl.paths import VARIANTS
 from larl.policy.actor_critic import load_policy
@@ -13,6 +14,7 @@ from larl.policy.reference import load_model
 from larl.reward import LARL_COMPONENTS
 from larl.ship import ship
 from larl.train import main, parse_args, read_progress
+from larl.trainers import trainer
 
 TOP = "features_extractor.backbone.trainable.0.gate_up"
 FAST = ["--dtype", "float32"]  # the fastest eager frozen layers on CPUs without native bf16 (bench-policy)
@@ -70,7 +72,13 @@ def test_training_runs_on_sumo_with_parallel_processes(tmp_path):
     (["--vehicles-count", "-1"], "--vehicles-count must be >= 0"),
     (["--variant", str(VARIANTS / "imperfect-drivers.toml")], "the highway simulator cannot express them"),
     (["--variant", "no-such-variant.toml"], "no traffic-variant file at no-such-variant.toml"),
-    (["--algo", "dqn-mlp", "--compile"], "--compile applies to a language model's frozen layers; dqn-mlp has none"),
+    (["--algo", "dqn-mlp", "--compile"], "--compile does not apply to dqn-mlp"),
+    (["--algo", "dqn-mlp", "--gamma", "0.9"], "--gamma does not apply to dqn-mlp"),
+    (["--gamma", "0"], "--gamma must be in (0, 1], got 0.0"),
+    (["--method", "larl-plus", "--gamma", "0.9"], "--gamma 0.9 contradicts --method larl-plus"),
+    (["--method", "larl-plus", "--algo", "dqn-mlp"], "--method larl-plus trains with --algo ppo-llm"),
+    (["--method", "keep"], "the keep decider is not trained"),
+    (["--method", "dilu"], "unknown decider 'dilu'"),
     (["--resume"], "--resume needs --out"),
     (["--resume", "--out", "no-such-run"], "no checkpoint at no-such-run/checkpoints/last.pt"),
 ])
@@ -78,6 +86,17 @@ def test_bad_arguments_are_one_error_line(argv, message, capsys):
     with pytest.raises(SystemExit) as exit_info:
         parse_args(argv)
     assert exit_info.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_a_named_method_sets_the_options_that_define_it():
+    args = parse_args(["--method", "larl-plus", *FAST])
+    assert (args.algo, args.gamma) == ("ppo-llm", LONG_HORIZON_GAMMA)
+    assert parse_args(["--method", "larl-plus", "--gamma", str(LONG_HORIZON_GAMMA)]).gamma == LONG_HORIZON_GAMMA
+    assert parse_args([]).gamma == PPOConfig.gamma  # the paper's by default
+    args.vehicles_count, args.duration = 3, 2
+    env = trainer(args.algo).env(args)
+    assert trainer(args.algo).model(args, env).gamma == LONG_HORIZON_GAMMA  # what PPO discounts with
+    env.close()
 
 
 def test_a_protocol_name_trains_on_its_scenarios():
