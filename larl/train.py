@@ -112,9 +112,14 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
         if not args.out:
             parser.error("--resume needs --out pointing at the run to continue")
         try:
-            load_checkpoint(Path(args.out) / CHECKPOINT)
+            saved = load_checkpoint(Path(args.out) / CHECKPOINT)["config"]["args"]
         except (FileNotFoundError, ValueError) as error:
             parser.error(str(error))
+        if args.method:  # a run resumes with its own options: one trained otherwise is not this method's
+            from larl.deciders import decider_info, trained_differently
+
+            for option, value in trained_differently(decider_info(args.method), saved).items():
+                parser.error(f"{args.out} was trained with {option} = {value}, not as --method {args.method}")
         return args
     try:
         parse_scenarios(args.scenario)

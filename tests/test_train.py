@@ -20,7 +20,7 @@ TOP = "features_extractor.backbone.trainable.0.gate_up"
 FAST = ["--dtype", "float32"]  # the fastest eager frozen layers on CPUs without native bf16 (bench-policy)
 
 
-def test_ppo_run_checkpoints_resumes_and_changes_the_trainable_weights(tmp_path):
+def test_ppo_run_checkpoints_resumes_and_changes_the_trainable_weights(tmp_path, capsys):
     out = tmp_path / "run"
     common = ["--n-steps", "32", "--n-epochs", "2", *FAST]
     main(["--scenario", "lane-3-density-1.0,lane-3-density-2.0", "--vehicles-count", "8", "--duration", "4",
@@ -34,6 +34,10 @@ def test_ppo_run_checkpoints_resumes_and_changes_the_trainable_weights(tmp_path)
 
     with pytest.raises(SystemExit, match="already holds a run"):
         main(["--timesteps", "128", "--out", str(out)])
+    with pytest.raises(SystemExit):  # trained with the paper's γ: not LA-RL+'s run to continue
+        parse_args(["--resume", "--method", "larl-plus", "--out", str(out)])
+    assert "was trained with gamma = 0.8, not as --method larl-plus" in capsys.readouterr().err
+    parse_args(["--resume", "--method", "larl", "--out", str(out)])
     main(["--resume", "--timesteps", "128", "--out", str(out)])
     second = load_checkpoint(out / "checkpoints" / "last.pt")
     assert second["num_timesteps"] == 128 and not torch.equal(second["trainable"][TOP], first["trainable"][TOP])
