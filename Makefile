@@ -127,7 +127,8 @@ ship-checkpoints:
 		--seeds-note "Training seeds 1 and 2 of this protocol: \`make train-$$p SEED=1\` and \`SEED=2\` (not shipped)." \
 		|| exit 1; done
 	for p in $(PROTOCOLS); do if [ -d runs/$${p}__larl-plus__seed0 ]; then \
-		$(PY) -m larl.ship runs/$${p}__larl-plus__seed0 eval/checkpoints/larl-plus-$${p} --replace || exit 1; \
+		$(PY) -m larl.ship runs/$${p}__larl-plus__seed0 eval/checkpoints/larl-plus-$${p} --replace --seeds-note \
+		"Training seeds 1 and 2 of this protocol: \`make train-plus-$$p SEED=1\` and \`SEED=2\` (not shipped)." || exit 1; \
 		else echo "LA-RL+ $$p not trained yet (make train-plus-$$p): not shipped"; fi; done
 	$(PY) -m larl.ship runs/challenging__larl-simple-reward__seed0 eval/checkpoints/larl-simple-reward-challenging --replace
 
