@@ -132,14 +132,10 @@ ship-checkpoints:
 		else echo "LA-RL+ $$p not trained yet (make train-plus-$$p): not shipped"; fi; done
 	$(PY) -m larl.ship runs/challenging__larl-simple-reward__seed0 eval/checkpoints/larl-simple-reward-challenging --replace
 
-# each protocol's shipped checkpoint on its protocol in both simulators; training seeds 1 and 2 in highway-env
-# (from their run directories, runs/<protocol>__larl__seed<N>)
-eval-larl:
-	for s in highway sumo; do for p in $(PROTOCOLS); do $(EVAL_LARL) --sim $$s --protocol $$p || exit 1; done; done
-	$(PY) -m larl.report
-
-eval-larl-plus:  # LA-RL+'s shipped checkpoints, each on its protocol in both simulators
-	for s in highway sumo; do for p in $(PROTOCOLS); do $(EVAL) --decider larl-plus --compile --sim $$s --protocol $$p \
+# each protocol's shipped checkpoint (LA-RL's, LA-RL+'s) on its protocol in both simulators; training seeds 1
+# and 2 in highway-env (from their run directories, runs/<protocol>__larl__seed<N>)
+eval-larl eval-larl-plus: eval-%:
+	for s in highway sumo; do for p in $(PROTOCOLS); do $(EVAL) --decider $* --compile --sim $$s --protocol $$p \
 		|| exit 1; done; done
 	$(PY) -m larl.report
 

@@ -101,6 +101,7 @@ def test_the_registry_names_what_each_decider_needs():
     assert trainer("ppo-llm").observation_dim() == int(np.prod(spaces()[0].shape))
     with pytest.raises(ValueError, match="the keep decider is not trained"):
         check_decider_checkpoint("keep", shipped[0])
+    assert np.array_equal(make_decider("keep", None, None).decide(np.zeros((3, 4))), [ACTION_KEEP] * 3)
 
 
 def test_a_named_configuration_takes_only_checkpoints_trained_as_it_is_defined(tmp_path):
@@ -116,4 +117,3 @@ def test_a_named_configuration_takes_only_checkpoints_trained_as_it_is_defined(t
     check_decider_checkpoint("larl-plus", plus)
     with pytest.raises(ValueError, match="the larl decider is defined with gamma = 0.8"):
         check_decider_checkpoint("larl", plus)
-    assert np.array_equal(make_decider("keep", None, None).decide(np.zeros((3, 4))), [ACTION_KEEP] * 3)
