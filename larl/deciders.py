@@ -36,6 +36,7 @@ import numpy as np
 from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT, LONG_HORIZON_GAMMA, PPOConfig, RuleConfig
 from larl.reward import longitudinal_gap_ttc
 from larl.state import TrafficState, decode
+from larl.train_args import TrainArgs
 
 LEGACY_METHOD = "ppo-llm"  # the method of checkpoints that predate recording it (LA-RL's)
 MAX_EPISODES = 4096  # episodes a decider with memory remembers at once (the oldest are forgotten first)
@@ -136,7 +137,7 @@ class DeciderInfo:
     actions: str = "lateral"  # its action layer (larl.action_layers): lateral decisions, or meta-actions
     algo: str | None = None  # its training algorithm (larl.train --algo, the checkpoint's method); None: not trained
     trainer: Callable[[str], object] | None = None  # algo -> its larl.trainers.Trainer
-    # the training options (larl.train.TrainArgs fields) that define this configuration of its algo:
+    # the training options (TrainArgs fields) that define this configuration of its algo:
     # ``larl.train --method`` applies them, and a checkpoint trained otherwise is refused
     training: dict[str, object] = field(default_factory=dict)
 
@@ -234,10 +235,8 @@ def check_decider_checkpoint(name: str, path: Path) -> dict:
 
 
 def trained_differently(info: DeciderInfo, args: dict) -> dict[str, object]:
-    """The options of ``info.training`` that a run's saved ``args`` (``larl.train.TrainArgs`` as a dict)
+    """The options of ``info.training`` that a run's saved ``args`` (``TrainArgs`` as a dict)
     set otherwise, with their saved values (an option the args predate: its default)."""
-    from larl.train import TrainArgs
-
     defaults = TrainArgs()
     saved = {option: args.get(option, getattr(defaults, option)) for option in info.training}
     return {option: value for option, value in saved.items() if value != info.training[option]}

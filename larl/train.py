@@ -19,7 +19,6 @@ import shlex
 import sys
 import time
 from collections import deque
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -30,50 +29,17 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 from tqdm import tqdm
 
 from larl.checkpoint import load_checkpoint, save_checkpoint
-from larl.config import PLANNER_VARIANTS, REWARDS, SIMULATORS, PPOConfig
+from larl.config import PLANNER_VARIANTS, REWARDS, SIMULATORS
+from larl.deciders import decider_info, trained_differently
 from larl.prompt import PROMPT_VARIANTS
 from larl.scenario_mix import parse_scenarios
 from larl.tables import markdown_table
+from larl.train_args import TrainArgs
 from larl.trainers import ALGORITHM_OPTIONS, Trainer, trainer, training_algorithms
 from larl.variants import load_variant
 
 CHECKPOINT = Path("checkpoints") / "last.pt"
 SAVE_EVERY = 1000  # [steps] at most this far apart between checkpoints (PPO: after every update)
-
-
-@dataclass
-class TrainArgs:
-    algo: str = field(default="ppo-llm", metadata={
-        "help": "training algorithm: ppo-llm (LA-RL) or an RL baseline on meta-actions (larl.trainers)"})
-    method: str = field(default="", metadata={
-        "help": "a registered method (larl.deciders) whose defining training options apply, e.g. larl-plus "
-                "(ppo-llm with γ = LONG_HORIZON_GAMMA); default: --algo's own, with the options given"})
-    sim: str = field(default="highway", metadata={"help": f"simulator: {', '.join(SIMULATORS)}"})
-    scenario: str = field(default="lane-4-density-2.0", metadata={
-        "help": "scenario, comma-separated scenarios or a protocol (three-lane, challenging); one is drawn per "
-                "episode"})
-    timesteps: int = field(default=40_000, metadata={"help": "total environment steps (paper: 40,000)"})
-    out: str = field(default="", metadata={"help": "run directory (default runs/<scenario>__larl__<seed>__<time>)"})
-    seed: int = field(default=0, metadata={"help": "seed of torch, numpy and the environments"})
-    reward: str = field(default="", metadata={
-        "help": f"reward: {', '.join(REWARDS)} (default: the algorithm's: larl for ppo-llm, where simple is the "
-                "ablation; simple, highway-env's, for the baselines as in highway-env's scripts)"})
-    variant: str = field(default="", metadata={"help": "a traffic-variant file (TOML, larl.variants)"})
-    planner: str = field(default="slack", metadata={"help": f"planner variant: {', '.join(PLANNER_VARIANTS)}"})
-    n_envs: int = field(default=1, metadata={"help": "parallel environment processes"})
-    vehicles_count: int = field(default=0, metadata={"help": "background vehicles (0 = the scenario's)"})
-    duration: int = field(default=0, metadata={"help": "episode length [s] (0 = the scenario's)"})
-    model: str = field(default="", metadata={"help": "local model directory (default: bundled SmolLM2)"})
-    trainable_layers: int = field(default=1, metadata={"help": "top decoder layers that train (paper: 1)"})
-    dtype: str = field(default="bfloat16", metadata={"help": "frozen-layer dtype: bfloat16 or float32"})
-    n_steps: int = field(default=PPOConfig.n_steps, metadata={"help": "rollout length per environment"})
-    n_epochs: int = field(default=PPOConfig.n_epochs, metadata={"help": "PPO epochs per update"})
-    ent_coef: float = field(default=PPOConfig.ent_coef, metadata={"help": "entropy coefficient c2 (paper: 0)"})
-    gamma: float = field(default=PPOConfig.gamma, metadata={"help": "discount γ per decision (paper: 0.8)"})
-    prompt: str = field(default="paper", metadata={"help": f"prompt variant: {', '.join(PROMPT_VARIANTS)}"})
-    resume: bool = field(default=False, metadata={"help": "continue the run in --out from its last checkpoint"})
-    compile: bool = field(default=False, metadata={"help": "compile the frozen layers (TorchInductor: minutes of "
-                                                           "compilation, then faster decisions)"})
 
 
 def parse_args(argv: list[str] | None = None) -> TrainArgs:
@@ -116,8 +82,6 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
         except (FileNotFoundError, ValueError) as error:
             parser.error(str(error))
         if args.method:  # a run resumes with its own options: one trained otherwise is not this method's
-            from larl.deciders import decider_info, trained_differently
-
             for option, value in trained_differently(decider_info(args.method), saved).items():
                 parser.error(f"{args.out} was trained with {option} = {value}, not as --method {args.method}")
         return args
@@ -135,8 +99,6 @@ def apply_method(args: TrainArgs) -> None:
     set in ``args``; a ``ValueError`` when an option given contradicts them or the method is not trained."""
     if not args.method:
         return
-    from larl.deciders import decider_info
-
     info, defaults = decider_info(args.method), TrainArgs()
     if info.algo is None:
         raise ValueError(f"the {args.method} decider is not trained: it has no --method to train")
@@ -338,6 +300,11 @@ def train(args: TrainArgs) -> Path:
     with open(out / "command.txt", "a") as f:
         f.write("python -m larl.train " + " ".join(shlex.quote(a) for a in sys.argv[1:]) + "\n")
     (out / "args.json").write_text(json.dumps(dataclasses.asdict(args), indent=2) + "\n")
+    if checkpoint is not None and int(checkpoint["num_timesteps"]) >= args.timesteps:
+        print(f"{out} has trained {checkpoint['num_timesteps']} of {args.timesteps} steps: nothing left to train")
+        plot_training_curve(out)  # refreshed, with no model or simulator built
+        write_summary(out, int(checkpoint["num_timesteps"]))
+        return out / CHECKPOINT
     if checkpoint is not None:
         _keep_progress_segment(out)
     vec_cls = SubprocVecEnv if args.n_envs > 1 else DummyVecEnv
@@ -349,13 +316,9 @@ def train(args: TrainArgs) -> Path:
             model.policy.optimizer.load_state_dict(checkpoint["optimizer"])
         model.num_timesteps = int(checkpoint["num_timesteps"])
         print(f"resuming {out} at {model.num_timesteps} steps")
-    remaining = args.timesteps - model.num_timesteps
-    if remaining > 0:
-        callback = TrainCallback(args, out, args.timesteps)
-        model.learn(total_timesteps=remaining, callback=callback, reset_num_timesteps=checkpoint is None)
-    else:  # nothing left to train: refresh the curve and the summary
-        plot_training_curve(out)
-        write_summary(out, model.num_timesteps)
+    callback = TrainCallback(args, out, args.timesteps)
+    model.learn(total_timesteps=args.timesteps - model.num_timesteps, callback=callback,
+                reset_num_timesteps=checkpoint is None)
     env.close()
     return out / CHECKPOINT
 

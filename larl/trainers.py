@@ -15,8 +15,6 @@ knows no method:
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
@@ -24,9 +22,7 @@ from stable_baselines3.common.monitor import Monitor
 
 from larl.config import PPOConfig
 from larl.scenario_mix import ScenarioMix, parse_scenarios
-
-if TYPE_CHECKING:
-    from larl.train import TrainArgs
+from larl.train_args import TrainArgs
 
 
 def _mix(args: TrainArgs, **kwargs) -> ScenarioMix:

@@ -48,6 +48,11 @@ def test_ppo_run_checkpoints_resumes_and_changes_the_trainable_weights(tmp_path,
     assert {f"rewards/{name}" for name in LARL_COMPONENTS} <= set(progress)
     assert progress["rewards/speed"].notna().all()
     assert "| speed |" in (out / "summary.md").read_text()
+    capsys.readouterr()
+    main(["--resume", "--timesteps", "128", "--out", str(out)])  # a finished run: nothing trains, nothing changes
+    assert "has trained 128 of 128 steps: nothing left to train" in capsys.readouterr().out
+    assert torch.equal(load_checkpoint(out / "checkpoints" / "last.pt")["trainable"][TOP], second["trainable"][TOP])
+    assert len(read_progress(out)) == len(progress)
 
     shipped = ship(out, tmp_path / "shipped", seeds_note="Seeds 1 and 2: the same command with --seed 1 / 2.")
     assert shipped.stat().st_size < 0.5 * (out / "checkpoints" / "last.pt").stat().st_size

@@ -254,7 +254,8 @@ def training_throughput(sim: str, steps: int, dtype: str = "bfloat16", compile: 
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    from larl.train import TrainArgs, build_model
+    from larl.train import build_model
+    from larl.train_args import TrainArgs
 
     with tempfile.TemporaryDirectory() as out:
         args = TrainArgs(sim=sim, timesteps=steps, n_steps=128, out=out, dtype=dtype, n_envs=n_envs)
