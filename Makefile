@@ -121,15 +121,14 @@ train-baselines:
 		--out $$out $$( [ -f $$out/checkpoints/last.pt ] && echo --resume ) || exit 1; done; done
 
 # seed 0 of each protocol's run → eval/checkpoints/<method>-<protocol> (LA-RL; LA-RL+ where trained), and of
-# the simple-reward ablation's (no optimizer state)
+# the simple-reward ablation's (no optimizer state). $(call ship_method,<method>,<its training target>)
+ship_method = for p in $(PROTOCOLS); do if [ -d runs/$${p}__$(1)__seed0 ]; then \
+	$(PY) -m larl.ship runs/$${p}__$(1)__seed0 eval/checkpoints/$(1)-$${p} --replace --seeds-note \
+	"Training seeds 1 and 2 of this protocol: \`make $(2)-$$p SEED=1\` and \`SEED=2\` (not shipped)." || exit 1; \
+	else echo "$(1) $$p not trained yet (make $(2)-$$p): not shipped"; fi; done
 ship-checkpoints:
-	for p in $(PROTOCOLS); do $(PY) -m larl.ship runs/$${p}__larl__seed0 eval/checkpoints/larl-$${p} --replace \
-		--seeds-note "Training seeds 1 and 2 of this protocol: \`make train-$$p SEED=1\` and \`SEED=2\` (not shipped)." \
-		|| exit 1; done
-	for p in $(PROTOCOLS); do if [ -d runs/$${p}__larl-plus__seed0 ]; then \
-		$(PY) -m larl.ship runs/$${p}__larl-plus__seed0 eval/checkpoints/larl-plus-$${p} --replace --seeds-note \
-		"Training seeds 1 and 2 of this protocol: \`make train-plus-$$p SEED=1\` and \`SEED=2\` (not shipped)." || exit 1; \
-		else echo "LA-RL+ $$p not trained yet (make train-plus-$$p): not shipped"; fi; done
+	$(call ship_method,larl,train)
+	$(call ship_method,larl-plus,train-plus)
 	$(PY) -m larl.ship runs/challenging__larl-simple-reward__seed0 eval/checkpoints/larl-simple-reward-challenging --replace
 
 # each protocol's shipped checkpoint (LA-RL's, LA-RL+'s) on its protocol in both simulators; training seeds 1
