@@ -120,12 +120,15 @@ train-baselines:
 		$(PY) -m larl.train --algo $$a --sim highway --scenario $$p --timesteps $(BASELINE_STEPS) --seed $(SEED) \
 		--out $$out $$( [ -f $$out/checkpoints/last.pt ] && echo --resume ) || exit 1; done; done
 
-# seed 0 of each protocol's run → eval/checkpoints/<method>-<protocol> (LA-RL; LA-RL+ where trained), and of
-# the simple-reward ablation's (no optimizer state). $(call ship_method,<method>,<its training target>)
-ship_method = for p in $(PROTOCOLS); do if [ -d runs/$${p}__$(1)__seed0 ]; then \
-	$(PY) -m larl.ship runs/$${p}__$(1)__seed0 eval/checkpoints/$(1)-$${p} --replace --seeds-note \
-	"Training seeds 1 and 2 of this protocol: \`make $(2)-$$p SEED=1\` and \`SEED=2\` (not shipped)." || exit 1; \
-	else echo "$(1) $$p not trained yet (make $(2)-$$p): not shipped"; fi; done
+# each method's protocol runs → eval/checkpoints/: seed 0 as <method>-<protocol> (the shipped checkpoint), training
+# seeds 1 and 2 where trained as <method>-<protocol>-seed<N> (make eval-larl-seeds; not package data); LA-RL, LA-RL+
+# where trained, and the simple-reward ablation's seed 0 (no optimizer state).
+# $(call ship_method,<method>,<its training target>)
+ship_method = for p in $(PROTOCOLS); do for s in 0 1 2; do run=runs/$${p}__$(1)__seed$$s; \
+	dest=eval/checkpoints/$(1)-$$p$$([ $$s = 0 ] || echo -seed$$s); if [ -d $$run ]; then \
+	$(PY) -m larl.ship $$run $$dest --replace --seeds-note "Training seeds 1 and 2 of this protocol: \`make \
+	$(2)-$$p SEED=1\` and \`SEED=2\`, shipped as \`$(1)-$$p-seed1\` and \`-seed2\` where trained." || exit 1; \
+	else echo "$(1) $$p seed $$s not trained (make $(2)-$$p SEED=$$s): not shipped"; fi; done; done
 ship-checkpoints:
 	$(call ship_method,larl,train)
 	$(call ship_method,larl-plus,train-plus)
@@ -140,7 +143,7 @@ eval-larl eval-larl-plus: eval-%:
 
 eval-larl-seeds:
 	for seed in 1 2; do for p in $(PROTOCOLS); do \
-		$(EVAL_LARL) --sim highway --protocol $$p --checkpoint runs/$${p}__larl__seed$$seed/checkpoints/last.pt || exit 1; \
+		$(EVAL_LARL) --sim highway --protocol $$p --checkpoint eval/checkpoints/larl-$$p-seed$$seed/checkpoints/last.pt || exit 1; \
 	done; done
 	$(PY) -m larl.report
 
