@@ -135,7 +135,7 @@ ship-checkpoints:
 	$(PY) -m larl.ship runs/challenging__larl-simple-reward__seed0 eval/checkpoints/larl-simple-reward-challenging --replace
 
 # each protocol's shipped checkpoint (LA-RL's, LA-RL+'s) on its protocol in both simulators; training seeds 1
-# and 2 in highway-env (from their run directories, runs/<protocol>__larl__seed<N>)
+# and 2 in highway-env (eval-larl-seeds: their shipped files, eval/checkpoints/larl-<protocol>-seed<N>)
 eval-larl eval-larl-plus: eval-%:
 	for s in highway sumo; do for p in $(PROTOCOLS); do $(EVAL) --decider $* --compile --sim $$s --protocol $$p \
 		|| exit 1; done; done

@@ -325,18 +325,19 @@ def paper_comparison_table(agg: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def scenario_rank() -> dict[str, int]:
-    """Each protocol scenario's position (three-lane first, then challenging): the tables' row order."""
-    return {s: i for i, s in enumerate(s for p in get_protocol("all") for s in p.scenarios)}
+def in_protocol_order(groups) -> list:
+    """A groupby's (key, frame) items sorted by key, the key's last part (a scenario) in protocol order
+    (three-lane first, then challenging): the tables' row order."""
+    rank = {s: i for i, s in enumerate(s for p in get_protocol("all") for s in p.scenarios)}
+    return sorted(groups, key=lambda item: (*item[0][:-1], rank.get(item[0][-1], len(rank))))
 
 
 def cross_sim_table(tracks: pd.DataFrame) -> pd.DataFrame:
     """Success rates of each method and scenario in both simulators over the tracks run in both
     (paired: the same seeds, the same initial traffic), so a run holding more tracks in one
     simulator does not compare different seeds."""
-    rows, rank = [], scenario_rank()
-    for (method, scenario), g in sorted(tracks.groupby(["method", "scenario"]),
-                                        key=lambda item: (item[0][0], rank.get(item[0][1], len(rank)))):
+    rows = []
+    for (method, scenario), g in in_protocol_order(tracks.groupby(["method", "scenario"])):
         for ref, other, paired in simulator_pairs(g[["sim", "index"]], ["index"]):
             common = g[g["index"].isin(paired["index"])]
             by = {r.sim: r for r in summarise_tracks(common, ["sim"]).itertuples()}
@@ -364,9 +365,8 @@ def before_after_table(tracks: pd.DataFrame, before_file: Path = BEFORE_FILE) ->
                         for r in before.itertuples()]
     keys = ["sim", "method", "checkpoint_sha256", "scenario", "index"]
     paired = tracks[keys + ["success"]].merge(before[keys + ["success"]], on=keys, suffixes=("", "_before"))
-    rows, rank = [], scenario_rank()
-    groups = paired.groupby(["sim", "method", "scenario"])
-    for (sim, method, scenario), g in sorted(groups, key=lambda item: (*item[0][:2], rank.get(item[0][2], len(rank)))):
+    rows = []
+    for (sim, method, scenario), g in in_protocol_order(paired.groupby(["sim", "method", "scenario"])):
         was, now = 100 * g["success_before"].astype(bool).mean(), 100 * g["success"].astype(bool).mean()
         rows.append({"Simulator": sim, "Method": method, "Scenario": scenario, "Paired tracks": len(g),
                      "S.R. before [%]": f"{was:.1f}", "S.R. now [%]": f"{now:.1f}", "Change [pp]": f"{now - was:+.1f}"})
