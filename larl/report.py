@@ -557,7 +557,7 @@ def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, s
     for sim in dict.fromkeys(agg["sim"]):
         lines += _simulator_sections(sim, agg, tracks, out)
     (out / "report.md").write_text("\n".join(lines) + "\n")  # the site reads it
-    site = build_site(out, runs, tracks=every_seed)
+    site = build_site(out, runs, tracks=tracks)
     where = site.relative_to(ROOT) if site.is_relative_to(ROOT) else site
     lines += [f"Static site (tables, track viewer, failure gallery): `{where}/index.html` "
               f"({site_size(site) / 1e6:.1f} MB)."]

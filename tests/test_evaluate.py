@@ -133,6 +133,19 @@ def test_video_and_report(tmp_path):
     with pytest.raises(ValueError, match="in two runs: sumo__keep and sumo__keep__again"):
         build(runs, tmp_path / "r3", readme=None, shortened=True)
     shutil.rmtree(runs / "sumo__keep__again")
+    seed1 = runs / "sumo__keep__seed1"  # another training seed of the same method: its own rows, not the site's
+    shutil.copytree(runs / "sumo__keep", seed1)
+    config = json.loads((seed1 / "config.json").read_text())
+    (seed1 / "config.json").write_text(json.dumps(config | {"checkpoint_seed": 1}))
+    for path in seed1.glob("tracks/*/*.json.gz"):  # marked: the seed-1 copy's tracks name another env seed
+        path.write_bytes(gzip.compress(json.dumps(json.loads(gzip.decompress(path.read_bytes())) | {"seed": 7})
+                                       .encode()))
+    build(runs, tmp_path / "r5", readme=None, shortened=True)
+    catalogue = json.loads((tmp_path / "r5" / "site" / "data" / "catalogue.js").read_text()
+                           .removeprefix("LARL.catalogue = ").removesuffix(";\n"))
+    keys = [entry["key"] for entry in catalogue]
+    assert len(keys) == len(set(keys)) and {e["seed"] for e in catalogue if e["sim"] == "sumo"} == {100000}
+    shutil.rmtree(seed1)
     config_file = runs / "sumo__keep" / "config.json"
     config_file.write_text(config_file.read_text().replace('"metrics_version": 2', '"metrics_version": 1'))
     with pytest.raises(ValueError, match="another metrics version than 2.*: sumo__keep; re-run them or remove"):
