@@ -147,6 +147,9 @@ eval-larl-seeds:
 	done; done
 	$(PY) -m larl.report
 
-# the LA-RL reward on three fixed behaviours (keep, change once, change at every step), same seeds
+# the LA-RL reward on four fixed behaviours (keep, change once, change at every step, the rule decider) on 10
+# seeds (eval/results/reward_ranking.md), and lane keep against the rule decider on 100 (~35 min here;
+# reward_ranking_keep_rule.md): the same seeds for each
 reward-ranking:
 	$(PY) -m larl.reward_ranking --scenario lane-3-density-2.0 --seeds 10
+	$(PY) -m larl.reward_ranking --scenario lane-3-density-2.0 --seeds 100 --behaviours keep rule

@@ -1,4 +1,4 @@
-"""How the LA-RL reward ranks three fixed behaviours on the same seeds (issue: "a reward you can see").
+"""How the LA-RL reward ranks four fixed behaviours on the same seeds (issue: "a reward you can see").
 
 ``python -m larl.reward_ranking --scenario lane-3-density-2.0 --seeds 10`` drives each behaviour on
 the protocol's first seeds in highway-env and writes ``eval/results/reward_ranking.md``: the mean
@@ -9,9 +9,12 @@ success. The behaviours:
 - ``change-once``: at the first step, a change to the adjacent lane whose leader is farthest ahead
   (the faster lane), then lane keep;
 - ``change-every-step``: a change request at every step, weaving across the road (toward one edge,
-  then back): a new change starts as soon as the last one ends.
+  then back): a new change starts as soon as the last one ends;
+- ``rule``: the gap-acceptance overtaking rule (:class:`larl.deciders.RuleDecider`), the planner-only
+  decider whose overtakes drive farther than lane keep in the protocol runs.
 
-A driver ranks change-once at least as high as keep and weaving lowest; so should the reward.
+A driver ranks change-once at least as high as keep, weaving lowest, and an overtake that gains
+distance above keep; so should the reward.
 """
 
 from __future__ import annotations
@@ -25,14 +28,15 @@ import pandas as pd
 from tqdm import tqdm
 
 from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT
+from larl.deciders import RuleDecider
 from larl.env import LARLEnv
 from larl.paths import RESULTS
 from larl.protocols import all_seeds
 from larl.reward import LARL_COMPONENTS
 from larl.state import TrafficState
+from larl.stats import paired_difference
 from larl.tables import markdown_table
 
-OUT = RESULTS / "reward_ranking.md"
 Behaviour = Callable[[TrafficState, int], int]  # (state, step index) → action
 
 
@@ -70,8 +74,12 @@ class Weave:
         return ACTION_LEFT if self.direction < 0 else ACTION_RIGHT
 
 
+def rule(state: TrafficState, step: int) -> int:
+    return RuleDecider.action(state)
+
+
 BEHAVIOURS: dict[str, Callable[[], Behaviour]] = {"keep": lambda: keep, "change-once": lambda: change_once,
-                                                  "change-every-step": Weave}
+                                                  "change-every-step": Weave, "rule": lambda: rule}
 
 
 def drive(env: LARLEnv, behaviour: Behaviour, start: TrafficState) -> dict[str, float]:
@@ -90,38 +98,73 @@ def drive(env: LARLEnv, behaviour: Behaviour, start: TrafficState) -> dict[str, 
             "success": float(not info["collision"] and not info["offroad"])}
 
 
-def rank(scenario: str, seeds: list[int]) -> pd.DataFrame:
-    """Mean per behaviour over ``seeds`` (same seeds for each)."""
+def rank(scenario: str, seeds: list[int], behaviours: list[str]) -> pd.DataFrame:
+    """One row per (behaviour, seed): the results of :func:`drive` (the same seeds for each behaviour)."""
     env = LARLEnv(scenario)
     rows = []
-    with tqdm(total=len(seeds) * len(BEHAVIOURS), unit="episode", desc="reward ranking") as bar:
-        for name, make in BEHAVIOURS.items():
+    with tqdm(total=len(seeds) * len(behaviours), unit="episode", desc="reward ranking") as bar:
+        for name in behaviours:
             for seed in seeds:
                 env.reset(seed=seed)
-                rows.append({"behaviour": name, "seed": seed, **drive(env, make(), env.state)})
+                rows.append({"behaviour": name, "seed": seed, **drive(env, BEHAVIOURS[name](), env.state)})
                 bar.update()
     env.close()
-    return pd.DataFrame(rows).groupby("behaviour", sort=False).mean(numeric_only=True).drop(columns="seed")
+    return pd.DataFrame(rows)
+
+
+def against_keep(episodes: pd.DataFrame) -> pd.DataFrame:
+    """Each behaviour's paired difference from lane keep on the same seeds: return and distance [m], mean and
+    95 % bootstrap interval."""
+    by_seed = {name: group.set_index("seed").sort_index() for name, group in episodes.groupby("behaviour", sort=False)}
+    keep_rows, rows = by_seed["keep"], []
+    for name, group in by_seed.items():
+        if name == "keep":
+            continue
+        row = {"behaviour": name}
+        for column in ("return", "distance [m]"):
+            mean, low, high = paired_difference(group[column], keep_rows.loc[group.index, column])
+            row[f"{column} − keep"] = f"{mean:+.2f} [{low:+.2f}, {high:+.2f}]"
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def default_out(behaviours: list[str]) -> Path:
+    """``eval/results/reward_ranking.md`` for every behaviour, ``reward_ranking_<b1>_<b2>….md`` for a subset."""
+    subset = "" if behaviours == list(BEHAVIOURS) else "_" + "_".join(behaviours)
+    return RESULTS / f"reward_ranking{subset}.md"
 
 
 def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="lane-3-density-2.0")
     parser.add_argument("--seeds", type=int, default=10, help="the protocol's first N seeds")
-    parser.add_argument("--out", type=Path, default=OUT)
+    parser.add_argument("--behaviours", nargs="+", choices=list(BEHAVIOURS), default=list(BEHAVIOURS),
+                        help="which fixed behaviours to drive (default: all)")
+    parser.add_argument("--out", type=Path, help="default: eval/results/reward_ranking.md, or "
+                        "reward_ranking_<behaviours>.md for a subset")
     args = parser.parse_args(argv)
     if args.seeds < 1:
         parser.error(f"--seeds must be >= 1, got {args.seeds}")
+    behaviours = list(dict.fromkeys(args.behaviours))
+    out = args.out or default_out(behaviours)
     seeds = list(all_seeds()[:args.seeds])
-    table = rank(args.scenario, seeds)
+    episodes = rank(args.scenario, seeds, behaviours)
+    table = episodes.groupby("behaviour", sort=False).mean(numeric_only=True).drop(columns="seed")
     command = f"python -m larl.reward_ranking --scenario {args.scenario} --seeds {args.seeds}"
-    text = [f"# The LA-RL reward on three fixed behaviours: {args.scenario}, highway-env, "
+    if behaviours != list(BEHAVIOURS):
+        command += " --behaviours " + " ".join(behaviours)
+    if args.out is not None:
+        command += f" --out {args.out}"
+    text = [f"# The LA-RL reward on {len(behaviours)} fixed behaviours: {args.scenario}, highway-env, "
             f"seeds {seeds[0]}..{seeds[-1]}",
             "", f"Produced by `{command}`. Means over the same {len(seeds)} seeds; components are sums per episode "
             "before δ_scal; the return is the sum of the scaled rewards R.", "",
             *markdown_table(table.round(3).reset_index()), ""]
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text("\n".join(text))
+    if "keep" in behaviours and len(behaviours) > 1 and len(seeds) > 1:
+        text += ["Paired against lane keep on the same seeds (mean difference, 95 % bootstrap interval):", "",
+                 *markdown_table(against_keep(episodes)), ""]
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("\n".join(text))
     print("\n".join(text))
     return table
 

@@ -162,14 +162,22 @@ def fixed_behaviour_results(actors: tuple) -> dict[str, dict[str, float]]:
 
 def test_the_reward_ranks_fixed_behaviours_as_a_driver_would():
     """Behind a car 10 m/s slower with free lanes beside: changing once beats staying behind it and
-    beats weaving (a change request at every step), which gains the same speed at a cost. On an
-    empty road weaving earns the least."""
+    beats weaving (a change request at every step), which gains the same speed at a cost; the rule
+    decider's overtake beats staying too. On an empty road weaving earns the least."""
     from larl.scene import Actor
 
     slow = fixed_behaviour_results((Actor(1, 140.0, 15.0),))
     assert slow["keep"]["return"] < slow["change-once"]["return"]
     assert slow["change-every-step"]["return"] < slow["change-once"]["return"]
+    assert slow["keep"]["return"] < slow["rule"]["return"] and slow["rule"]["changes started"] == 1
     assert slow["change-once"]["exploration"] == pytest.approx(CFG.r_exp)
     assert slow["change-every-step"]["exploration"] < 0 < slow["change-every-step"]["changes started"]
     empty = fixed_behaviour_results(())
     assert empty["change-every-step"]["return"] < min(empty["keep"]["return"], empty["change-once"]["return"])
+
+
+def test_a_subset_of_behaviours_gets_its_own_ranking_file():
+    from larl.reward_ranking import BEHAVIOURS, default_out
+
+    assert default_out(list(BEHAVIOURS)).name == "reward_ranking.md"
+    assert default_out(["keep", "rule"]).name == "reward_ranking_keep_rule.md"
