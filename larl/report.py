@@ -205,6 +205,11 @@ def robustness_figure(tracks: pd.DataFrame, scenarios: list[str], out: Path) -> 
     return path
 
 
+def table_tracks(tracks: pd.DataFrame) -> pd.DataFrame:
+    """The rows the tables and the site show: default traffic, training seed 0 (the shipped checkpoints)."""
+    return tracks[(tracks["traffic"] == DEFAULT_TRAFFIC) & (tracks["training_seed"] == 0)]
+
+
 def training_seed(config: dict) -> int:
     """The training seed of a run's checkpoint (0 for checkpoints that do not record one, and for
     deciders without training)."""
@@ -546,7 +551,7 @@ def build(runs: Path = RUNS, out: Path = REPORT, readme: Path | None = README, s
     if every_traffic.empty:
         raise SystemExit(f"no evaluation runs under {runs}; run `make eval-sumo` / `make eval-cross` first")
     every_seed = every_traffic[every_traffic["traffic"] == DEFAULT_TRAFFIC]  # the paper's tables: default traffic
-    tracks = every_seed[every_seed["training_seed"] == 0]  # the tables: training seed 0 (the shipped checkpoints)
+    tracks = table_tracks(every_seed)
     agg = aggregate(tracks)
     out.mkdir(parents=True, exist_ok=True)
     for stale in [f for suffix in (".md", ".csv", ".tex", ".png") for f in out.glob(f"*{suffix}")]:

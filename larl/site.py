@@ -239,13 +239,12 @@ bumper gaps).</p>
 def build_site(report: Path = RESULTS / "report", runs: Path = RUNS, out: Path | None = None,
                tracks: pd.DataFrame | None = None) -> Path:
     """Write the site for the report in ``report`` and the runs in ``runs``; ``tracks``: the report's rows of the
-    tracks to show (default: the paper's protocol runs in the default traffic with training seed 0, as the
-    report's tables: a track's key names no training seed); returns its directory."""
+    tracks to show (default: the report's tables' tracks, :func:`larl.report.table_tracks`: a track's key names
+    no training seed); returns its directory."""
     if tracks is None:
-        from larl.report import DEFAULT_TRAFFIC, load_tracks
+        from larl.report import load_tracks, table_tracks
 
-        tracks = load_tracks(runs)
-        tracks = tracks[(tracks["traffic"] == DEFAULT_TRAFFIC) & (tracks["training_seed"] == 0)]
+        tracks = table_tracks(load_tracks(runs))
     out = Path(out) if out is not None else Path(report) / "site"
     if out.exists():
         shutil.rmtree(out)  # nothing of an older site survives
