@@ -394,6 +394,23 @@ class PPOConfig:
 LONG_HORIZON_GAMMA = round(PPOConfig.gamma ** CONTROL_STEP, 3)
 
 
+# [choice] warm start (beyond the paper, ``larl.warm_start``): before PPO the actor-critic imitates a
+# demonstrator decider on the training mix. The rule decider's overtakes earn the LA-RL reward more than
+# lane keep (+4.7 per episode on 100 seeds, eval/results/reward_ranking_keep_rule.md) and meet the lane-change
+# targets the PPO-only policies miss (Table IV: 2.3 changes per 60-s track, 11 % reversed), but it keeps its
+# lane at 99 % of decisions: a plain fit never changes, so the keep decisions are subsampled (to a tenth: the
+# fit then sees a change at ~6 % of decisions, where the greedy policy can learn to take one).
+@dataclass(frozen=True)
+class WarmStartConfig:
+    episodes: int = 100  # demonstration episodes (~7 s each on the three-lane mix here: ~11 min; ~200 changes)
+    seed_offset: int = 1_000_000  # episode i is seeded seed + seed_offset + i: apart from the protocols' seeds
+    keep_fraction: float = 0.1  # share of the demonstrator's lane-keep decisions kept (changes: all)
+    epochs: int = 8  # passes over the kept decisions (~2,000)
+    batch_size: int = PPOConfig.batch_size
+    learning_rate: float = 3e-4  # Adam step size, below PPO's 5e-4: the fit sees each decision eight times
+    value_coef: float = PPOConfig.vf_coef  # weight of the value head's fit to the discounted returns
+
+
 # [choice] how ``--compile`` holds the frozen layers' weights: int8 (larl.policy.int8), the fastest
 # of int8 / bf16 / int4 on the project's 2-core CPU (``make bench-policy``)
 COMPILED_WEIGHTS = "int8"

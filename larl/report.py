@@ -384,7 +384,8 @@ def methods_table() -> pd.DataFrame:
                           "Checkpoint": "yes" if info.checkpoint else "no",
                           "Language model": "yes" if info.llm else "no", "Planner": info.planner
                           if info.actions == "lateral" else "none (meta-actions)", "Actions": info.actions,
-                          "Trained with": ", ".join(f"{k} = {v}" for k, v in info.training.items()) or "–"}
+                          "Trained with": ", ".join(f"{k} = {v}" for k, v in info.training.items()
+                                                            if v != "") or "–"}  # "": the option unused
                          for name, info in REGISTRY.items()])
 
 

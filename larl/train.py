@@ -74,6 +74,13 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
                         ("prompt", PROMPT_VARIANTS)):
         if getattr(args, name) not in known:
             parser.error(f"unknown --{name} {getattr(args, name)!r}; known: {', '.join(known)}")
+    if args.warm_start:
+        try:
+            demonstrator = decider_info(args.warm_start)
+        except ValueError as error:
+            parser.error(f"--warm-start: {error}")
+        if demonstrator.checkpoint or demonstrator.llm or demonstrator.actions != "lateral":
+            parser.error(f"--warm-start takes a planner-only decider on lateral actions, not {args.warm_start}")
     if args.resume:  # the run to continue: a missing or unreadable checkpoint fails here, before any writing
         if not args.out:
             parser.error("--resume needs --out pointing at the run to continue")
@@ -317,6 +324,14 @@ def train(args: TrainArgs) -> Path:
         model.num_timesteps = int(checkpoint["num_timesteps"])
         print(f"resuming {out} at {model.num_timesteps} steps")
     callback = TrainCallback(args, out, args.timesteps)
+    if checkpoint is None and args.warm_start:  # before PPO, once: a resumed run has it in its checkpoint
+        from larl.warm_start import warm_start
+
+        record = warm_start(model.policy, args, out)
+        print(f"warm start from {args.warm_start}: {record['minutes']} min, held-out agreement "
+              f"{record['agreement_held_out']}")
+        callback.init_callback(model)
+        callback.save()
     model.learn(total_timesteps=args.timesteps - model.num_timesteps, callback=callback,
                 reset_num_timesteps=checkpoint is None)
     env.close()

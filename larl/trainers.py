@@ -35,7 +35,7 @@ def _mix(args: TrainArgs, **kwargs) -> ScenarioMix:
 # larl.train options (TrainArgs fields) that only some algorithms honour (Trainer.options); another
 # algorithm given one of them away from its default is a command-line error
 ALGORITHM_OPTIONS = ("model", "trainable_layers", "dtype", "n_steps", "n_epochs", "ent_coef", "gamma", "prompt",
-                     "compile")
+                     "compile", "warm_start")
 
 
 class Trainer:

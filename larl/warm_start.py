@@ -1,0 +1,148 @@
+"""Warm start (beyond the paper): before PPO, the LLM actor-critic imitates a demonstrator decider.
+
+``python -m larl.train --warm-start rule`` (the ``larl-warm`` method) runs :func:`warm_start` on the fresh
+model before its first rollout:
+
+1. :func:`demonstrations`: the demonstrator drives ``WarmStartConfig.episodes`` episodes of the training
+   mix (seeds apart from the protocols'), recording each decision's observation, action and the
+   discounted return of the run's reward (γ of the run) from there on;
+2. :func:`fit`: θ_train, θ_P and θ_V — what PPO trains — fitted by Adam to the demonstrator's actions
+   (cross-entropy) and to the returns (squared error, weighted ``value_coef``), over all its lane changes
+   and a ``keep_fraction`` of its lane-keep decisions (it keeps at ~99 % of decisions: a plain fit never
+   changes); the last tenth of the episodes is held out to measure how well the fit generalises;
+3. ``warm_start.json`` in the run directory: the demonstrations' counts, the losses per epoch and the
+   greedy policy's agreement with the demonstrator (train and held out, per action).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.nn import functional as F
+from tqdm import tqdm
+
+from larl.config import ACTION_KEEP, ACTION_NAMES, PPOConfig, WarmStartConfig
+from larl.train_args import TrainArgs
+
+HELD_OUT = 0.1  # share of the demonstration episodes (the last ones) kept out of the fit
+
+
+@dataclass
+class Demonstrations:
+    """A demonstrator's decisions: observations (N, obs_dim), actions (N,), discounted returns (N,),
+    and each decision's episode index (N,)."""
+
+    observations: np.ndarray
+    actions: np.ndarray
+    returns: np.ndarray
+    episodes: np.ndarray
+
+
+def discounted_returns(rewards: list[float], gamma: float) -> np.ndarray:
+    """Σ_k γ^k r_{t+k} for every t of one episode (no bootstrap past its end)."""
+    out, total = np.zeros(len(rewards)), 0.0
+    for t in range(len(rewards) - 1, -1, -1):
+        total = rewards[t] + gamma * total
+        out[t] = total
+    return out
+
+
+def demonstrations(args: TrainArgs, config: WarmStartConfig) -> Demonstrations:
+    """The ``args.warm_start`` decider driving ``config.episodes`` episodes of the run's training mix."""
+    from larl.deciders import make_decider
+    from larl.trainers import trainer
+
+    env = trainer(args.algo).env(args)
+    decider = make_decider(args.warm_start, env.observation_space, env.action_space)
+    observations, actions, returns, episodes = [], [], [], []
+    try:
+        for episode in tqdm(range(config.episodes), desc=f"demonstrations ({args.warm_start})", unit="episode"):
+            observation, _ = env.reset(seed=args.seed + config.seed_offset + episode)
+            rewards, done = [], False
+            while not done:
+                action = int(decider.decide(observation[None], [episode])[0])
+                observations.append(observation)
+                actions.append(action)
+                observation, reward, terminated, truncated, _ = env.step(action)
+                rewards.append(float(reward))
+                done = terminated or truncated
+            returns.append(discounted_returns(rewards, args.gamma))
+            episodes += [episode] * len(rewards)
+    finally:
+        env.close()
+    return Demonstrations(np.asarray(observations, dtype=np.float32), np.asarray(actions), np.concatenate(returns),
+                          np.asarray(episodes))
+
+
+def _heads(policy, observations: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(action logits (B, 3), values (B,)) of the SB3 actor-critic for a batch of observations."""
+    latent_pi, latent_vf = policy.mlp_extractor(policy.extract_features(observations, policy.features_extractor))
+    return policy.action_net(latent_pi), policy.value_net(latent_vf).flatten()
+
+
+def agreement(policy, observations: np.ndarray, actions: np.ndarray, batch_size: int) -> dict[str, float]:
+    """Per demonstrated action name, the share of its decisions the greedy policy takes too (NaN: none)."""
+    chosen = []
+    with torch.no_grad():
+        for start in range(0, len(observations), batch_size):
+            logits, _ = _heads(policy, torch.as_tensor(observations[start:start + batch_size]))
+            chosen.append(logits.argmax(dim=1).numpy())
+    chosen = np.concatenate(chosen) if chosen else np.zeros(0, dtype=int)
+    return {name: float(np.mean(chosen[actions == a] == a)) if np.any(actions == a) else float("nan")
+            for a, name in enumerate(ACTION_NAMES)}
+
+
+def fit(policy, demos: Demonstrations, config: WarmStartConfig, seed: int) -> dict:
+    """Fit the policy's trainable parameters to ``demos`` (module docstring, step 2); what it measured."""
+    rng = np.random.default_rng(seed)
+    held_out = demos.episodes >= int(np.ceil((1 - HELD_OUT) * config.episodes))
+    kept = (demos.actions != ACTION_KEEP) | (rng.random(len(demos.actions)) < config.keep_fraction)
+    train, test = np.flatnonzero(kept & ~held_out), np.flatnonzero(kept & held_out)
+    observations = torch.as_tensor(demos.observations)
+    actions, returns = torch.as_tensor(demos.actions), torch.as_tensor(demos.returns, dtype=torch.float32)
+    extractor, max_cached = policy.features_extractor, policy.features_extractor.max_cached
+    extractor.max_cached = max(max_cached, len(train) + len(test))  # the frozen layers run once per decision
+    parameters = policy.trainable_parameters()
+    optimizer = torch.optim.Adam(parameters, lr=config.learning_rate)
+    policy.set_training_mode(True)
+    losses = []
+    for _ in tqdm(range(config.epochs), desc="imitation", unit="epoch"):
+        order, total = rng.permutation(train), {"action": 0.0, "value": 0.0}
+        for start in range(0, len(order), config.batch_size):
+            batch = order[start:start + config.batch_size]
+            logits, values = _heads(policy, observations[batch])
+            action_loss = F.cross_entropy(logits, actions[batch])
+            value_loss = F.mse_loss(values, returns[batch])
+            optimizer.zero_grad()
+            (action_loss + config.value_coef * value_loss).backward()
+            torch.nn.utils.clip_grad_norm_(parameters, PPOConfig.max_grad_norm)
+            optimizer.step()
+            total["action"] += action_loss.item() * len(batch)
+            total["value"] += value_loss.item() * len(batch)
+        losses.append({name: value / max(len(order), 1) for name, value in total.items()})
+    policy.set_training_mode(False)
+    result = {"losses_per_epoch": losses,
+              "agreement_train": agreement(policy, demos.observations[train], demos.actions[train], config.batch_size),
+              "agreement_held_out": agreement(policy, demos.observations[test], demos.actions[test],
+                                              config.batch_size)}
+    policy.clear_cache()
+    extractor.max_cached = max_cached
+    return result
+
+
+def warm_start(policy, args: TrainArgs, out: Path, config: WarmStartConfig | None = None) -> dict:
+    """Demonstrations of ``args.warm_start`` and the fit of ``policy`` to them; written to
+    ``out/warm_start.json`` and returned."""
+    config, started = config or WarmStartConfig(), time.perf_counter()
+    demos = demonstrations(args, config)
+    counts = {name: int(np.sum(demos.actions == a)) for a, name in enumerate(ACTION_NAMES)}
+    record = {"demonstrator": args.warm_start, "config": asdict(config), "decisions": counts,
+              "episodes": config.episodes, **fit(policy, demos, config, args.seed),
+              "minutes": round((time.perf_counter() - started) / 60, 1)}
+    (out / "warm_start.json").write_text(json.dumps(record, indent=2) + "\n")
+    return record
