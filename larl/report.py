@@ -218,11 +218,16 @@ def training_seed(config: dict) -> int:
 
 def seeds_table(tracks: pd.DataFrame) -> pd.DataFrame:
     """Per simulator, method and scenario trained with several seeds: each seed's success rate and
-    the mean and standard deviation across them (success rate, progress), each seed's over its tracks."""
+    the mean and standard deviation across them (success rate, progress), each seed's over its tracks,
+    and each seed's lane-change behaviour (changes per track, share reversed, lane-keep share: Table IV's)."""
     rows = []
     for (sim, method, scenario), g in tracks.groupby(["sim", "method", "scenario"], sort=False):
         per_seed = g.groupby("training_seed").agg(sr=("success", "mean"), progress=("progress", "mean"),
-                                                  tracks=("success", "size"))
+                                                  tracks=("success", "size"), changes=("lane_changes", "mean"),
+                                                  changes_sum=("lane_changes", "sum"),
+                                                  reversed_sum=("reversed_changes", "sum"),
+                                                  keep=("keep_share", "mean"))
+        reversed_share = 100 * per_seed["reversed_sum"] / per_seed["changes_sum"].where(per_seed["changes_sum"] > 0)
         if len(per_seed) < 2:
             continue
         sr, progress = 100 * per_seed["sr"], per_seed["progress"]
@@ -231,7 +236,11 @@ def seeds_table(tracks: pd.DataFrame) -> pd.DataFrame:
                      "Tracks per seed": ", ".join(str(n) for n in per_seed["tracks"]),
                      "S.R. per seed [%]": " / ".join(f"{v:.1f}" for v in sr),
                      "S.R. mean ± sd [%]": f"{sr.mean():.1f} ± {sr.std(ddof=1):.1f}",
-                     "Progress mean ± sd [m]": f"{progress.mean():.0f} ± {progress.std(ddof=1):.0f}"})
+                     "Progress mean ± sd [m]": f"{progress.mean():.0f} ± {progress.std(ddof=1):.0f}",
+                     "L.C. per track per seed": " / ".join(f"{v:.2f}" for v in per_seed["changes"]),
+                     f"Reversed ≤ {REVERSAL_WINDOW:g} s per seed [% of L.C.]": " / ".join(
+                         "–" if v != v else f"{v:.0f}" for v in reversed_share),
+                     "Lane keep per seed [% of decisions]": " / ".join(f"{100 * v:.0f}" for v in per_seed["keep"])})
     return pd.DataFrame(rows)
 
 

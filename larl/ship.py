@@ -3,9 +3,9 @@
 ``DEST/checkpoints/last.pt`` gets what inference needs (θ_train, the heads, the policy's config and
 step count) and no optimizer state, a third of the training checkpoint's size; the run's logs
 (``progress.csv*``, TensorBoard events, ``summary.md``, ``training_curve.png``, ``command.txt``,
-``args.json``) are copied beside it. ``summary.md`` gains a line on how the run's other training
-seeds are reproduced (``--seeds-note``). A ``DEST`` that already holds a checkpoint is replaced only
-with ``--replace``.
+``args.json``, a warm start's ``warm_start.json``) are copied beside it. ``summary.md`` gains a line on
+how the run's other training seeds are reproduced (``--seeds-note``). A ``DEST`` that already holds a
+checkpoint is replaced only with ``--replace``.
 """
 
 from __future__ import annotations
@@ -16,7 +16,8 @@ from pathlib import Path
 
 from larl.checkpoint import load_checkpoint, save_checkpoint
 
-RUN_FILES = ("progress.csv*", "events.out.tfevents.*", "summary.md", "training_curve.png", "command.txt", "args.json")
+RUN_FILES = ("progress.csv*", "events.out.tfevents.*", "summary.md", "training_curve.png", "command.txt", "args.json",
+             "warm_start.json")
 CHECKPOINT = Path("checkpoints") / "last.pt"
 
 

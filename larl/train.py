@@ -264,11 +264,26 @@ def write_summary(out: Path, num_timesteps: int) -> Path:
              f"- PPO updates: {len(data)}",
              f"- last mean episode reward (SB3 `rollout/ep_rew_mean`): {value('rollout/ep_rew_mean')}",
              f"- last success rate over 20 training episodes: {value('rollout/success_rate')}",
-             "", *component_shares(last), "Commands that produced it (in order):", "", "```", *commands, "```", "",
+             *warm_start_lines(out), "", *component_shares(last),
+             "Commands that produced it (in order):", "", "```", *commands, "```", "",
              "![training curve](training_curve.png)", ""]
     path = out / "summary.md"
     path.write_text("\n".join(lines))
     return path
+
+
+def warm_start_lines(out: Path) -> list[str]:
+    """A summary line on the run's warm start (``warm_start.json``, :mod:`larl.warm_start`); none without one."""
+    path = out / "warm_start.json"
+    if not path.is_file():
+        return []
+    record = json.loads(path.read_text())
+    agreement = ", ".join(f"{name} {100 * share:.0f} %" for name, share in record["agreement_held_out"].items()
+                          if share == share)
+    counts = ", ".join(f"{n} {name}" for name, n in record["decisions"].items())
+    return [f"- warm start before PPO: imitated the {record['demonstrator']} decider on {record['episodes']} episodes "
+            f"({counts} decisions); the greedy policy agrees with it on held-out episodes' decisions: {agreement} "
+            f"(`warm_start.json`)"]
 
 
 def component_shares(row) -> list[str]:

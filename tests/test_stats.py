@@ -66,9 +66,13 @@ def test_report_spreads_success_across_training_seeds():
     def run(seed: int, successes: int) -> pd.DataFrame:
         return pd.DataFrame({"sim": "highway", "method": "LA-RL", "scenario": "lane-3-density-1.0", "index": range(10),
                              "training_seed": seed, "success": [True] * successes + [False] * (10 - successes),
-                             "progress": 1000.0 + 10 * seed})
+                             "progress": 1000.0 + 10 * seed, "lane_changes": seed * 2,
+                             "reversed_changes": [1] * seed + [0] * (10 - seed), "keep_share": 1.0 - 0.1 * seed})
 
     (row,) = seeds_table(pd.concat([run(0, 10), run(1, 8), run(2, 6)])).to_dict("records")
     assert row["S.R. per seed [%]"] == "100.0 / 80.0 / 60.0" and row["S.R. mean ± sd [%]"] == "80.0 ± 20.0"
     assert row["Progress mean ± sd [m]"] == "1010 ± 10"
+    assert row["L.C. per track per seed"] == "0.00 / 2.00 / 4.00"
+    assert row["Reversed ≤ 5 s per seed [% of L.C.]"] == "– / 5 / 5"  # 1 of 20 and 2 of 40; none changed: no share
+    assert row["Lane keep per seed [% of decisions]"] == "100 / 90 / 80"
     assert seeds_table(run(0, 10)).empty  # one seed: no spread

@@ -6,15 +6,16 @@ import pytest
 import torch
 
 from larl.checkpoint import load_checkpoint
-from larl.config import LONG_HORIZON_GAMMA, PPOConfig
+from larl.config import LONG_HORIZON_GAMMA, PPOConfig, WarmStartConfig
 from larl.env import spaces
 from larl.paths import VARIANTS
 from larl.policy.actor_critic import load_policy
 from larl.policy.reference import load_model
 from larl.reward import LARL_COMPONENTS
 from larl.ship import ship
-from larl.train import main, parse_args, read_progress
+from larl.train import main, parse_args, read_progress, warm_start_lines
 from larl.trainers import trainer
+from larl.warm_start import discounted_returns, warm_start
 
 TOP = "features_extractor.backbone.trainable.0.gate_up"
 FAST = ["--dtype", "float32"]  # the fastest eager frozen layers on CPUs without native bf16 (bench-policy)
@@ -88,6 +89,10 @@ def test_training_runs_on_sumo_with_parallel_processes(tmp_path):
     (["--method", "larl-plus", "--algo", "dqn-mlp"], "--method larl-plus trains with --algo ppo-llm"),
     (["--method", "keep"], "the keep decider is not trained"),
     (["--method", "dilu"], "unknown decider 'dilu'"),
+    (["--warm-start", "larl"], "--warm-start takes a planner-only decider on lateral actions, not larl"),
+    (["--warm-start", "dilu"], "--warm-start: unknown decider 'dilu'"),
+    (["--algo", "dqn-mlp", "--warm-start", "rule"], "--warm-start does not apply to dqn-mlp"),
+    (["--method", "larl-warm", "--warm-start", "keep"], "--warm-start keep contradicts --method larl-warm"),
     (["--resume"], "--resume needs --out"),
     (["--resume", "--out", "no-such-run"], "no checkpoint at no-such-run/checkpoints/last.pt"),
 ])
@@ -118,3 +123,25 @@ def test_a_protocol_name_trains_on_its_scenarios():
     _, _, _, _, info = mix.step(1)
     assert info["scenario"] == mix.scenario and mix.env.config.scenario.name == mix.scenario
     mix.close()
+
+
+def test_a_warm_start_imitates_the_demonstrator_and_fits_the_value_head(tmp_path):
+    assert discounted_returns([1.0, 1.0, 1.0], 0.5).tolist() == [1.75, 1.5, 1.0]  # Σ γ^k r_{t+k}, no bootstrap
+    args = parse_args(["--method", "larl-warm", "--scenario", "lane-3-density-1.0", "--vehicles-count", "6",
+                       "--duration", "2", *FAST])
+    assert (args.warm_start, args.gamma) == ("rule", LONG_HORIZON_GAMMA)
+    env = trainer(args.algo).env(args)
+    policy = trainer(args.algo).model(args, env).policy
+    env.close()
+    before = {name: t.clone() for name, t in policy.trainable_state_dict().items()}
+    config = WarmStartConfig(episodes=10, keep_fraction=1.0, epochs=2)
+    record = warm_start(policy, args, tmp_path, config)
+    assert sum(record["decisions"].values()) == 10 * 10  # ten 2-s episodes of 0.2-s decisions
+    assert record["decisions"]["lane keep"] > 0 and len(record["losses_per_epoch"]) == 2
+    assert set(record["agreement_train"]) == {"left change", "lane keep", "right change"}
+    assert "lane keep" in (tmp_path / "warm_start.json").read_text()
+    assert "imitated the rule decider on 10 episodes" in "\n".join(warm_start_lines(tmp_path))
+    after = policy.trainable_state_dict()
+    for head in ("action_net.weight", "value_net.weight", TOP):
+        assert not torch.equal(after[head], before[head])  # θ_P, θ_V and θ_train all moved
+    assert not policy.training and not policy.features_extractor._cache  # back in inference mode, cache empty
