@@ -101,15 +101,10 @@ resume = $(if $(wildcard $(1)/checkpoints/last.pt),--resume,)
 train-three-lane train-challenging: train-%:
 	$(TRAIN) --scenario $* --out runs/$*__larl__seed$(SEED) $(call resume,runs/$*__larl__seed$(SEED))
 
-# a named configuration beyond the paper, the same per protocol and seed: $(call train_method,<method>,<protocol>)
-train_method = $(TRAIN) --method $(1) --scenario $(2) --out runs/$(2)__$(1)__seed$(SEED) \
-	$(call resume,runs/$(2)__$(1)__seed$(SEED))
-# LA-RL+ (larl-plus: γ = LONG_HORIZON_GAMMA, larl/config.py)
+# LA-RL+ (larl-plus, beyond the paper: γ = LONG_HORIZON_GAMMA, larl/config.py), the same per protocol and seed
 train-plus-three-lane train-plus-challenging: train-plus-%:
-	$(call train_method,larl-plus,$*)
-# LA-RL+ warm start (larl-warm: LA-RL+ whose policy first imitates the rule decider, larl.warm_start; ~15 min more)
-train-warm-three-lane train-warm-challenging: train-warm-%:
-	$(call train_method,larl-warm,$*)
+	$(TRAIN) --method larl-plus --scenario $* --out runs/$*__larl-plus__seed$(SEED) \
+		$(call resume,runs/$*__larl-plus__seed$(SEED))
 
 # the simple-reward ablation (Table III): LA-RL trained with highway-env's reward on the challenging mix
 train-simple-reward:
@@ -137,12 +132,11 @@ ship_method = for p in $(PROTOCOLS); do for s in 0 1 2; do run=runs/$${p}__$(1)_
 ship-checkpoints:
 	$(call ship_method,larl,train)
 	$(call ship_method,larl-plus,train-plus)
-	$(call ship_method,larl-warm,train-warm)
 	$(PY) -m larl.ship runs/challenging__larl-simple-reward__seed0 eval/checkpoints/larl-simple-reward-challenging --replace
 
-# each protocol's shipped checkpoint (LA-RL's, LA-RL+'s, LA-RL+ warm start's) on its protocol in both simulators; training seeds 1
+# each protocol's shipped checkpoint (LA-RL's, LA-RL+'s) on its protocol in both simulators; training seeds 1
 # and 2 in highway-env (eval-larl-seeds: their shipped files, eval/checkpoints/larl-<protocol>-seed<N>)
-eval-larl eval-larl-plus eval-larl-warm: eval-%:
+eval-larl eval-larl-plus: eval-%:
 	for s in highway sumo; do for p in $(PROTOCOLS); do $(EVAL) --decider $* --compile --sim $$s --protocol $$p \
 		|| exit 1; done; done
 	$(PY) -m larl.report

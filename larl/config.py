@@ -399,13 +399,15 @@ LONG_HORIZON_GAMMA = round(PPOConfig.gamma ** CONTROL_STEP, 3)
 # lane keep (+4.7 per episode on 100 seeds, eval/results/reward_ranking_keep_rule.md) and meet the lane-change
 # targets the PPO-only policies miss (Table IV: 2.3 changes per 60-s track, 11 % reversed), but it keeps its
 # lane at 99 % of decisions: a plain fit never changes, so the keep decisions are subsampled (to a tenth: the
-# fit then sees a change at ~6 % of decisions, where the greedy policy can learn to take one).
+# fit then sees a change at ~6 % of decisions). Measured with these values on the three-lane mix (README):
+# the greedy policy still takes none of the held-out changes (189 changes in 29,419 decisions), so no
+# configuration is trained with it yet.
 @dataclass(frozen=True)
 class WarmStartConfig:
-    episodes: int = 100  # demonstration episodes (~7 s each on the three-lane mix here: ~11 min; ~200 changes)
+    episodes: int = 100  # demonstration episodes (~6-7 s each on the three-lane mix here: ~11 min)
     seed_offset: int = 1_000_000  # episode i is seeded seed + seed_offset + i: apart from the protocols' seeds
     keep_fraction: float = 0.1  # share of the demonstrator's lane-keep decisions kept (changes: all)
-    epochs: int = 8  # passes over the kept decisions (~2,000)
+    epochs: int = 8  # passes over the kept decisions (~3,100 on the three-lane mix)
     batch_size: int = PPOConfig.batch_size
     learning_rate: float = 3e-4  # Adam step size, below PPO's 5e-4: the fit sees each decision eight times
     value_coef: float = PPOConfig.vf_coef  # weight of the value head's fit to the discounted returns

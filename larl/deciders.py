@@ -8,9 +8,8 @@ and the checkpoint checks use):
 - ``larl``: the LLM actor-critic from a checkpoint (greedy action, one batched model call);
 - ``larl-plus``: the same, trained with a change the paper does not make (``DeciderInfo.training``:
   γ = ``LONG_HORIZON_GAMMA``, the paper's 5-s discount horizon at its 5-Hz decisions), a named
-  configuration with its own checkpoints and rows, never passed off as the paper's;
-- ``larl-warm``: LA-RL+ whose policy first imitates the rule decider (``DeciderInfo.training``:
-  ``warm_start = "rule"``, :mod:`larl.warm_start`), then trains with PPO on the paper's budget;
+  configuration with its own checkpoints and rows, never passed off as the paper's; both refuse a
+  checkpoint trained with a warm start (``larl.train --warm-start``, :mod:`larl.warm_start`);
 - ``keep``: always lane keep (the planner alone, car-following);
 - ``rule``: a gap-acceptance overtaking rule — when the leader in the ego's lane is within
   ``RuleConfig.lookahead`` and slower than the ego, change to the adjacent lane (left first) whose
@@ -198,9 +197,6 @@ REGISTRY: dict[str, DeciderInfo] = {
     "larl-plus": DeciderInfo(f"LA-RL+ (γ = {LONG_HORIZON_GAMMA:g})", _policy, checkpoint=True, llm=True,
                              algo="ppo-llm", trainer=_llm_trainer,
                              training={"gamma": LONG_HORIZON_GAMMA, "warm_start": ""}),
-    "larl-warm": DeciderInfo(f"LA-RL+ rule warm start (γ = {LONG_HORIZON_GAMMA:g})", _policy, checkpoint=True,
-                             llm=True, algo="ppo-llm", trainer=_llm_trainer,
-                             training={"gamma": LONG_HORIZON_GAMMA, "warm_start": "rule"}),
     "keep": DeciderInfo("Lane keep + MPC", lambda *_: KeepDecider()),
     "rule": DeciderInfo("Rule (gap acceptance) + MPC", lambda *_: RuleDecider()),
     "so-dm": DeciderInfo("SO-DM System", _so_dm, planner="hard"),

@@ -1,7 +1,8 @@
-"""Warm start (beyond the paper): before PPO, the LLM actor-critic imitates a demonstrator decider.
+"""Warm start (beyond the paper, an option no named configuration uses yet): before PPO, the LLM actor-critic
+imitates a demonstrator decider.
 
-``python -m larl.train --warm-start rule`` (the ``larl-warm`` method) runs :func:`warm_start` on the fresh
-model before its first rollout:
+``python -m larl.train --warm-start rule`` runs :func:`warm_start` on the fresh model before its first
+rollout (a resumed run has it in its checkpoint):
 
 1. :func:`demonstrations`: the demonstrator drives ``WarmStartConfig.episodes`` episodes of the training
    mix (seeds apart from the protocols'), recording each decision's observation, action and the
@@ -12,6 +13,8 @@ model before its first rollout:
    changes); the last tenth of the episodes is held out to measure how well the fit generalises;
 3. ``warm_start.json`` in the run directory: the demonstrations' counts, the losses per epoch and the
    greedy policy's agreement with the demonstrator (train and held out, per action).
+
+With ``WarmStartConfig``'s values the fit does not yet learn when the rule changes lanes (README, Results).
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from tqdm import tqdm
 from larl.config import ACTION_KEEP, ACTION_NAMES, PPOConfig, WarmStartConfig
 from larl.train_args import TrainArgs
 
+DEMONSTRATIONS = "demonstrations.npz"  # in the run directory (not shipped)
 HELD_OUT = 0.1  # share of the demonstration episodes (the last ones) kept out of the fit
 
 
@@ -52,8 +56,12 @@ def discounted_returns(rewards: list[float], gamma: float) -> np.ndarray:
     return out
 
 
-def demonstrations(args: TrainArgs, config: WarmStartConfig) -> Demonstrations:
-    """The ``args.warm_start`` decider driving ``config.episodes`` episodes of the run's training mix."""
+def demonstrations(args: TrainArgs, config: WarmStartConfig, path: Path | None = None) -> Demonstrations:
+    """The ``args.warm_start`` decider driving ``config.episodes`` episodes of the run's training mix; kept in
+    ``path`` (``.npz``) when given, and read from it when it exists (a resumed warm start drives nothing)."""
+    if path is not None and path.is_file():
+        with np.load(path) as data:
+            return Demonstrations(**{name: data[name] for name in data.files})
     from larl.deciders import make_decider
     from larl.trainers import trainer
 
@@ -75,8 +83,13 @@ def demonstrations(args: TrainArgs, config: WarmStartConfig) -> Demonstrations:
             episodes += [episode] * len(rewards)
     finally:
         env.close()
-    return Demonstrations(np.asarray(observations, dtype=np.float32), np.asarray(actions), np.concatenate(returns),
-                          np.asarray(episodes))
+    demos = Demonstrations(np.asarray(observations, dtype=np.float32), np.asarray(actions), np.concatenate(returns),
+                           np.asarray(episodes))
+    if path is not None:
+        tmp = path.with_name(f".{path.name}.tmp.npz")
+        np.savez_compressed(tmp, **asdict(demos))
+        tmp.replace(path)
+    return demos
 
 
 def _heads(policy, observations: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -139,7 +152,7 @@ def warm_start(policy, args: TrainArgs, out: Path, config: WarmStartConfig | Non
     """Demonstrations of ``args.warm_start`` and the fit of ``policy`` to them; written to
     ``out/warm_start.json`` and returned."""
     config, started = config or WarmStartConfig(), time.perf_counter()
-    demos = demonstrations(args, config)
+    demos = demonstrations(args, config, out / DEMONSTRATIONS)
     counts = {name: int(np.sum(demos.actions == a)) for a, name in enumerate(ACTION_NAMES)}
     record = {"demonstrator": args.warm_start, "config": asdict(config), "decisions": counts,
               "episodes": config.episodes, **fit(policy, demos, config, args.seed),

@@ -117,11 +117,8 @@ def test_a_named_configuration_takes_only_checkpoints_trained_as_it_is_defined(t
     check_decider_checkpoint("larl-plus", plus)
     with pytest.raises(ValueError, match="the larl decider is defined with gamma = 0.8"):
         check_decider_checkpoint("larl", plus)
-    checkpoint["config"]["args"]["warm_start"] = "rule"  # LA-RL+'s γ and a warm start: larl-warm's, not larl-plus's
+    checkpoint["config"]["args"]["warm_start"] = "rule"  # LA-RL+'s γ after a warm start: not LA-RL+'s checkpoint
     warm = save_checkpoint(tmp_path / "warm.pt", **{k: checkpoint[k] for k in (
         "trainable", "optimizer", "num_timesteps", "config", "observation_dim")})
-    check_decider_checkpoint("larl-warm", warm)
     with pytest.raises(ValueError, match="with warm_start = rule; the larl-plus decider is defined with warm_start = "):
         check_decider_checkpoint("larl-plus", warm)
-    with pytest.raises(ValueError, match="the larl-warm decider is defined with warm_start = rule"):
-        check_decider_checkpoint("larl-warm", plus)

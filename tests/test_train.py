@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import torch
 
@@ -92,7 +93,7 @@ def test_training_runs_on_sumo_with_parallel_processes(tmp_path):
     (["--warm-start", "larl"], "--warm-start takes a planner-only decider on lateral actions, not larl"),
     (["--warm-start", "dilu"], "--warm-start: unknown decider 'dilu'"),
     (["--algo", "dqn-mlp", "--warm-start", "rule"], "--warm-start does not apply to dqn-mlp"),
-    (["--method", "larl-warm", "--warm-start", "keep"], "--warm-start keep contradicts --method larl-warm"),
+    (["--method", "larl-plus", "--warm-start", "rule"], "--warm-start rule contradicts --method larl-plus"),
     (["--resume"], "--resume needs --out"),
     (["--resume", "--out", "no-such-run"], "no checkpoint at no-such-run/checkpoints/last.pt"),
 ])
@@ -127,9 +128,8 @@ def test_a_protocol_name_trains_on_its_scenarios():
 
 def test_a_warm_start_imitates_the_demonstrator_and_fits_the_value_head(tmp_path):
     assert discounted_returns([1.0, 1.0, 1.0], 0.5).tolist() == [1.75, 1.5, 1.0]  # Σ γ^k r_{t+k}, no bootstrap
-    args = parse_args(["--method", "larl-warm", "--scenario", "lane-3-density-1.0", "--vehicles-count", "6",
-                       "--duration", "2", *FAST])
-    assert (args.warm_start, args.gamma) == ("rule", LONG_HORIZON_GAMMA)
+    args = parse_args(["--warm-start", "rule", "--gamma", str(LONG_HORIZON_GAMMA), "--scenario", "lane-3-density-1.0",
+                       "--vehicles-count", "6", "--duration", "2", *FAST])
     env = trainer(args.algo).env(args)
     policy = trainer(args.algo).model(args, env).policy
     env.close()
@@ -140,6 +140,8 @@ def test_a_warm_start_imitates_the_demonstrator_and_fits_the_value_head(tmp_path
     assert record["decisions"]["lane keep"] > 0 and len(record["losses_per_epoch"]) == 2
     assert set(record["agreement_train"]) == {"left change", "lane keep", "right change"}
     assert "lane keep" in (tmp_path / "warm_start.json").read_text()
+    demonstrations = np.load(tmp_path / "demonstrations.npz")
+    assert len(demonstrations["actions"]) == 100 and set(demonstrations["actions"]) <= {0, 1, 2}  # kept for a resume
     assert "imitated the rule decider on 10 episodes" in "\n".join(warm_start_lines(tmp_path))
     after = policy.trainable_state_dict()
     for head in ("action_net.weight", "value_net.weight", TOP):
