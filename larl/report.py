@@ -227,9 +227,9 @@ def seeds_table(tracks: pd.DataFrame) -> pd.DataFrame:
                                                   changes_sum=("lane_changes", "sum"),
                                                   reversed_sum=("reversed_changes", "sum"),
                                                   keep=("keep_share", "mean"))
-        reversed_share = 100 * per_seed["reversed_sum"] / per_seed["changes_sum"].where(per_seed["changes_sum"] > 0)
         if len(per_seed) < 2:
             continue
+        reversed_share = 100 * per_seed["reversed_sum"] / per_seed["changes_sum"].where(per_seed["changes_sum"] > 0)
         sr, progress = 100 * per_seed["sr"], per_seed["progress"]
         rows.append({"Simulator": sim, "Method": method, "Scenario": scenario,
                      "Training seeds": ", ".join(str(s) for s in per_seed.index),

@@ -15,9 +15,10 @@ import shutil
 from pathlib import Path
 
 from larl.checkpoint import load_checkpoint, save_checkpoint
+from larl.warm_start import RECORD as WARM_START_RECORD
 
 RUN_FILES = ("progress.csv*", "events.out.tfevents.*", "summary.md", "training_curve.png", "command.txt", "args.json",
-             "warm_start.json")
+             WARM_START_RECORD)
 CHECKPOINT = Path("checkpoints") / "last.pt"
 
 

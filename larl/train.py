@@ -37,6 +37,8 @@ from larl.tables import markdown_table
 from larl.train_args import TrainArgs
 from larl.trainers import ALGORITHM_OPTIONS, Trainer, trainer, training_algorithms
 from larl.variants import load_variant
+from larl.warm_start import RECORD as WARM_START_RECORD
+from larl.warm_start import warm_start
 
 CHECKPOINT = Path("checkpoints") / "last.pt"
 SAVE_EVERY = 1000  # [steps] at most this far apart between checkpoints (PPO: after every update)
@@ -274,7 +276,7 @@ def write_summary(out: Path, num_timesteps: int) -> Path:
 
 def warm_start_lines(out: Path) -> list[str]:
     """A summary line on the run's warm start (``warm_start.json``, :mod:`larl.warm_start`); none without one."""
-    path = out / "warm_start.json"
+    path = out / WARM_START_RECORD
     if not path.is_file():
         return []
     record = json.loads(path.read_text())
@@ -283,7 +285,7 @@ def warm_start_lines(out: Path) -> list[str]:
     counts = ", ".join(f"{n} {name}" for name, n in record["decisions"].items())
     return [f"- warm start before PPO: imitated the {record['demonstrator']} decider on {record['episodes']} episodes "
             f"({counts} decisions); the greedy policy agrees with it on held-out episodes' decisions: {agreement} "
-            f"(`warm_start.json`)"]
+            f"(`{WARM_START_RECORD}`)"]
 
 
 def component_shares(row) -> list[str]:
@@ -340,8 +342,6 @@ def train(args: TrainArgs) -> Path:
         print(f"resuming {out} at {model.num_timesteps} steps")
     callback = TrainCallback(args, out, args.timesteps)
     if checkpoint is None and args.warm_start:  # before PPO, once: a resumed run has it in its checkpoint
-        from larl.warm_start import warm_start
-
         record = warm_start(model.policy, args, out)
         print(f"warm start from {args.warm_start}: {record['minutes']} min, held-out agreement "
               f"{record['agreement_held_out']}")

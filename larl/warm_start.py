@@ -33,6 +33,7 @@ from larl.config import ACTION_KEEP, ACTION_NAMES, PPOConfig, WarmStartConfig
 from larl.train_args import TrainArgs
 
 DEMONSTRATIONS = "demonstrations.npz"  # in the run directory (not shipped)
+RECORD = "warm_start.json"  # in the run directory (shipped with the checkpoint)
 HELD_OUT = 0.1  # share of the demonstration episodes (the last ones) kept out of the fit
 
 
@@ -157,5 +158,5 @@ def warm_start(policy, args: TrainArgs, out: Path, config: WarmStartConfig | Non
     record = {"demonstrator": args.warm_start, "config": asdict(config), "decisions": counts,
               "episodes": config.episodes, **fit(policy, demos, config, args.seed),
               "minutes": round((time.perf_counter() - started) / 60, 1)}
-    (out / "warm_start.json").write_text(json.dumps(record, indent=2) + "\n")
+    (out / RECORD).write_text(json.dumps(record, indent=2) + "\n")
     return record
