@@ -8,7 +8,8 @@ PIP := $(PY) -m pip
 
 .PHONY: setup test lint bench bench-core bench-policy bench-sims bench-eval sumo-networks eval-sumo eval-highway eval-cross \
 	eval-ablation eval-safety eval-robustness eval-larl eval-larl-seeds report train-three-lane train-challenging train-simple-reward train-baselines ship-checkpoints reward-ranking \
-	train-plus-three-lane train-plus-challenging eval-larl-plus
+	train-plus-three-lane train-plus-challenging eval-larl-plus \
+	train-legal-three-lane train-legal-challenging eval-larl-legal
 
 setup:
 	$(PYTHON) -m venv $(VENV)
@@ -106,6 +107,12 @@ train-plus-three-lane train-plus-challenging: train-plus-%:
 	$(TRAIN) --method larl-plus --scenario $* --out runs/$*__larl-plus__seed$(SEED) \
 		$(call resume,runs/$*__larl-plus__seed$(SEED))
 
+# LA-RL+ legal (larl-legal, beyond the paper: LA-RL+ reading the informed prompt and choosing among the legal
+# actions only, larl/deciders.py), the same per protocol and seed
+train-legal-three-lane train-legal-challenging: train-legal-%:
+	$(TRAIN) --method larl-legal --scenario $* --out runs/$*__larl-legal__seed$(SEED) \
+		$(call resume,runs/$*__larl-legal__seed$(SEED))
+
 # the simple-reward ablation (Table III): LA-RL trained with highway-env's reward on the challenging mix
 train-simple-reward:
 	$(TRAIN) --scenario challenging --reward simple --out runs/challenging__larl-simple-reward__seed$(SEED) \
@@ -132,11 +139,12 @@ ship_method = for p in $(PROTOCOLS); do for s in 0 1 2; do run=runs/$${p}__$(1)_
 ship-checkpoints:
 	$(call ship_method,larl,train)
 	$(call ship_method,larl-plus,train-plus)
+	$(call ship_method,larl-legal,train-legal)
 	$(PY) -m larl.ship runs/challenging__larl-simple-reward__seed0 eval/checkpoints/larl-simple-reward-challenging --replace
 
 # each protocol's shipped checkpoint (LA-RL's, LA-RL+'s) on its protocol in both simulators; training seeds 1
 # and 2 in highway-env (eval-larl-seeds: their shipped files, eval/checkpoints/larl-<protocol>-seed<N>)
-eval-larl eval-larl-plus: eval-%:
+eval-larl eval-larl-plus eval-larl-legal: eval-%:
 	for s in highway sumo; do for p in $(PROTOCOLS); do $(EVAL) --decider $* --compile --sim $$s --protocol $$p \
 		|| exit 1; done; done
 	$(PY) -m larl.report

@@ -10,6 +10,9 @@ and the checkpoint checks use):
   γ = ``LONG_HORIZON_GAMMA``, the paper's 5-s discount horizon at its 5-Hz decisions), a named
   configuration with its own checkpoints and rows, never passed off as the paper's; both refuse a
   checkpoint trained with a warm start (``larl.train --warm-start``, :mod:`larl.warm_start`);
+- ``larl-legal``: LA-RL+ that also reads the ``informed`` prompt (front TTCs, the legal actions) and
+  chooses among the legal actions only (``legal_only``: an action that changes nothing has probability
+  0), so lane keep is a choice of its own wherever a change is possible;
 - ``keep``: always lane keep (the planner alone, car-following);
 - ``rule``: a gap-acceptance overtaking rule — when the leader in the ego's lane is within
   ``RuleConfig.lookahead`` and slower than the ego, change to the adjacent lane (left first) whose
@@ -191,12 +194,17 @@ def _baseline_info(label: str, algo: str) -> DeciderInfo:
     return DeciderInfo(label, _baseline, checkpoint=True, actions="meta", algo=algo, trainer=_baseline_trainer)
 
 
+PAPER_POLICY = {"prompt": "paper", "legal_only": False, "warm_start": ""}  # the paper's prompt, choice; no warm start
 REGISTRY: dict[str, DeciderInfo] = {
     "larl": DeciderInfo("LA-RL", _policy, checkpoint=True, llm=True, algo="ppo-llm", trainer=_llm_trainer,
-                        training={"gamma": PPOConfig.gamma, "warm_start": ""}),
+                        training={"gamma": PPOConfig.gamma, **PAPER_POLICY}),
     "larl-plus": DeciderInfo(f"LA-RL+ (γ = {LONG_HORIZON_GAMMA:g})", _policy, checkpoint=True, llm=True,
                              algo="ppo-llm", trainer=_llm_trainer,
-                             training={"gamma": LONG_HORIZON_GAMMA, "warm_start": ""}),
+                             training={"gamma": LONG_HORIZON_GAMMA, **PAPER_POLICY}),
+    "larl-legal": DeciderInfo(f"LA-RL+ legal (γ = {LONG_HORIZON_GAMMA:g}, informed prompt, legal actions only)",
+                              _policy, checkpoint=True, llm=True, algo="ppo-llm", trainer=_llm_trainer,
+                              training={"gamma": LONG_HORIZON_GAMMA, "prompt": "informed", "legal_only": True,
+                                        "warm_start": ""}),
     "keep": DeciderInfo("Lane keep + MPC", lambda *_: KeepDecider()),
     "rule": DeciderInfo("Rule (gap acceptance) + MPC", lambda *_: RuleDecider()),
     "so-dm": DeciderInfo("SO-DM System", _so_dm, planner="hard"),

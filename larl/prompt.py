@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from larl.config import ACTION_NAMES, CONTROL_STEP, HIGHWAY_SPEED_LIMIT, ObservationConfig
-from larl.planner.reference import is_legal
+from larl.planner.reference import legal_actions
 from larl.reward import longitudinal_gap_ttc
 from larl.state import TrafficState, VehicleState
 
@@ -73,11 +73,8 @@ def _lane_line(state: TrafficState, lane: int, label: str, config: ObservationCo
 
 
 def _legal_line(state: TrafficState) -> str:
-    lane = state.lane_of(state.ego.y)
-    if state.changing:
-        return "legal now: 1 continues the change; the opposite change aborts it"
-    legal = [str(a) for a in range(len(ACTION_NAMES)) if is_legal(a, lane, state.lanes)]
-    return "legal now: " + ", ".join(legal)
+    legal = ", ".join(str(a) for a, ok in enumerate(legal_actions(state)) if ok)
+    return f"legal now: {legal}" + (" (1 continues the change, the other aborts it)" if state.changing else "")
 
 
 def scenario_text(state: TrafficState, config: ObservationConfig | None = None, variant: str = "paper") -> str:

@@ -42,6 +42,9 @@ class TrainArgs:
     ent_coef: float = field(default=PPOConfig.ent_coef, metadata={"help": "entropy coefficient c2 (paper: 0)"})
     gamma: float = field(default=PPOConfig.gamma, metadata={"help": "discount γ per decision (paper: 0.8)"})
     prompt: str = field(default="paper", metadata={"help": f"prompt variant: {', '.join(PROMPT_VARIANTS)}"})
+    legal_only: bool = field(default=False, metadata={
+        "help": "give the actions that change nothing (a change off the road, the change under way asked for "
+                "again) probability 0 (beyond the paper; default: the paper's three-way choice everywhere)"})
     warm_start: str = field(default="", metadata={
         "help": "a planner-only decider (e.g. rule) that the policy imitates before PPO (larl.warm_start); "
                 "default: none (the paper's)"})

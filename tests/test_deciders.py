@@ -122,3 +122,11 @@ def test_a_named_configuration_takes_only_checkpoints_trained_as_it_is_defined(t
         "trainable", "optimizer", "num_timesteps", "config", "observation_dim")})
     with pytest.raises(ValueError, match="with warm_start = rule; the larl-plus decider is defined with warm_start = "):
         check_decider_checkpoint("larl-plus", warm)
+    checkpoint["config"]["args"].update(warm_start="", prompt="informed", legal_only=True)
+    legal = save_checkpoint(tmp_path / "legal.pt", **{k: checkpoint[k] for k in (
+        "trainable", "optimizer", "num_timesteps", "config", "observation_dim")})
+    check_decider_checkpoint("larl-legal", legal)
+    with pytest.raises(ValueError, match="prompt = informed; the larl-plus decider is defined with prompt = paper"):
+        check_decider_checkpoint("larl-plus", legal)
+    with pytest.raises(ValueError, match="with prompt = paper; the larl-legal decider is defined with prompt = inf"):
+        check_decider_checkpoint("larl-legal", plus)

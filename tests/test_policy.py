@@ -241,3 +241,23 @@ def test_a_llama_config_with_what_the_decoder_does_not_compute_is_refused():
             DecoderShape.from_config({**config, key: value})
     with pytest.raises(ValueError, match="Llama-architecture"):
         DecoderShape.from_config({**config, "model_type": "mistral"})
+
+
+def test_legal_only_gives_the_actions_that_change_nothing_probability_zero_in_acting_and_in_ppo(env, policy):
+    masked = make_policy(env, dtype="float32", legal_only=True)
+    masked.load_trainable_state_dict(policy.trainable_state_dict())
+    lane_0 = scene(vehicle(50.0, 0, vid=0), vehicle(70.0, 0, vx=20.0, vid=1))
+    states = [STATES[0], STATES[1], lane_0]  # all legal; changing right (right continues it); left off the road
+    obs = np.stack([encode(s, env.config.observation.max_vehicles) for s in states]).astype(np.float32)
+    plain, probs = policy.action_probabilities(obs), masked.action_probabilities(obs)
+    legal = np.array([[True, True, True], [True, True, False], [False, True, True]])
+    assert (probs[~legal] == 0).all() and (plain > 0).all()
+    np.testing.assert_allclose(probs, np.where(legal, plain, 0) / np.where(legal, plain, 0).sum(1, keepdims=True),
+                               atol=1e-6)
+    batch = torch.as_tensor(np.repeat(obs, 50, axis=0))
+    actions, _, log_prob = masked(batch)
+    assert legal[np.repeat(np.arange(3), 50), actions.numpy()].all()  # sampling never picks an illegal action
+    _, evaluated, entropy = masked.evaluate_actions(batch, actions)
+    torch.testing.assert_close(evaluated, log_prob)  # PPO's ratio sees the same masked distribution
+    plain_entropy = policy.evaluate_actions(batch, actions)[2]
+    assert torch.isfinite(entropy).all() and (entropy[50:] < plain_entropy[50:]).all()

@@ -44,7 +44,7 @@ def test_informed_prompt_adds_front_ttcs_and_the_legal_actions(tokenizer):
         "same lane: front 20/20 ttc 4, rear none", "left lane: does not exist", "right lane: front none, rear none",
         "legal now: 1, 2"]
     changing = scenario_text(scene(vehicle(0.0, 0, dy=1.5, vid=0), target_lane=1), variant="informed")
-    assert changing.endswith("legal now: 1 continues the change; the opposite change aborts it")
+    assert changing.endswith("legal now: 0, 1 (1 continues the change, the other aborts it)")  # toward lane 1
     assert PromptTemplate.from_tokenizer(tokenizer, "informed").suffix(close).startswith("ego: lane 0 of 3")
     with pytest.raises(ValueError, match="unknown prompt variant 'long'"):
         scenario_text(close, variant="long")

@@ -94,6 +94,8 @@ def test_training_runs_on_sumo_with_parallel_processes(tmp_path):
     (["--warm-start", "dilu"], "--warm-start: unknown decider 'dilu'"),
     (["--algo", "dqn-mlp", "--warm-start", "rule"], "--warm-start does not apply to dqn-mlp"),
     (["--method", "larl-plus", "--warm-start", "rule"], "--warm-start rule contradicts --method larl-plus"),
+    (["--method", "larl-plus", "--prompt", "informed"], "--prompt informed contradicts --method larl-plus"),
+    (["--method", "larl-plus", "--legal-only"], "--legal-only True contradicts --method larl-plus"),
     (["--resume"], "--resume needs --out"),
     (["--resume", "--out", "no-such-run"], "no checkpoint at no-such-run/checkpoints/last.pt"),
 ])
@@ -108,6 +110,10 @@ def test_a_named_method_sets_the_options_that_define_it():
     assert (args.algo, args.gamma) == ("ppo-llm", LONG_HORIZON_GAMMA)
     assert parse_args(["--method", "larl-plus", "--gamma", str(LONG_HORIZON_GAMMA)]).gamma == LONG_HORIZON_GAMMA
     assert parse_args([]).gamma == PPOConfig.gamma  # the paper's by default
+    legal = parse_args(["--method", "larl-legal", *FAST])
+    assert (legal.gamma, legal.prompt, legal.legal_only) == (LONG_HORIZON_GAMMA, "informed", True)
+    kwargs = trainer("ppo-llm").policy_kwargs
+    assert kwargs(legal)["legal_only"] and not kwargs(args)["legal_only"]  # saved with the checkpoint
     args.vehicles_count, args.duration = 3, 2
     env = trainer(args.algo).env(args)
     assert trainer(args.algo).model(args, env).gamma == LONG_HORIZON_GAMMA  # what PPO discounts with

@@ -47,6 +47,17 @@ def is_legal(action: int, lane: int, lanes: int) -> bool:
     raise ValueError(f"unknown action {action!r}; expected 0 (left), 1 (keep) or 2 (right)")
 
 
+def legal_actions(state: TrafficState) -> tuple[bool, bool, bool]:
+    """Which of (left, keep, right) change something in ``state`` (:class:`ReferenceTracker`'s semantics):
+    not changing, the changes that stay on the road and lane keep; during a change, lane keep (it
+    continues the change, as the action toward the target does) and the opposite action (it aborts)."""
+    if state.changing:
+        toward_right = state.lane_center(state.target_lane) > state.ego.y
+        return (toward_right, True, not toward_right)
+    lane = state.lane_of(state.ego.y)
+    return tuple(is_legal(action, lane, state.lanes) for action in (ACTION_LEFT, ACTION_KEEP, ACTION_RIGHT))
+
+
 def _direction(action: int) -> int:
     """−1 for a left change, +1 for a right change, 0 for lane keep."""
     return {ACTION_LEFT: -1, ACTION_KEEP: 0, ACTION_RIGHT: 1}[action]

@@ -12,6 +12,8 @@ layer(s) and the heads. ``LLMActorCriticPolicy.clear_cache`` is called at each r
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from functools import partial
 
 import numpy as np
@@ -23,6 +25,7 @@ from torch import nn
 
 from larl.config import COMPILED_WEIGHTS
 from larl.model_files import load_tokenizer, model_dir
+from larl.planner.reference import legal_actions
 from larl.policy.backbone import Backbone
 from larl.policy.compiled import compile_frozen
 from larl.policy.llama import MATRICES, QUANTIZED
@@ -89,17 +92,22 @@ class LLMActorCriticPolicy(ActorCriticPolicy):
 
     Plain-data kwargs (saved with checkpoints): ``model`` (None = bundled SmolLM2, or a local
     directory), ``trainable_layers`` (top decoder layers that train, default 1 = the paper),
-    ``dtype`` of the frozen layers ("bfloat16" or "float32"), ``prompt`` variant (:mod:`larl.prompt`).
+    ``dtype`` of the frozen layers ("bfloat16" or "float32"), ``prompt`` variant (:mod:`larl.prompt`),
+    ``legal_only`` (beyond the paper): the actions that change nothing in a state
+    (:func:`larl.planner.reference.legal_actions`: a change off the road, the change under way asked
+    for again) get probability 0, in acting and in PPO's log-probabilities and entropy alike.
     """
 
     def __init__(self, observation_space, action_space, lr_schedule, model: str | None = None,
-                 trainable_layers: int = 1, dtype: str = "bfloat16", prompt: str = "paper", net_arch=None,
-                 **kwargs) -> None:
+                 trainable_layers: int = 1, dtype: str = "bfloat16", prompt: str = "paper", legal_only: bool = False,
+                 net_arch=None, **kwargs) -> None:
         kwargs.update(features_extractor_class=LLMFeaturesExtractor, share_features_extractor=True,
                       features_extractor_kwargs={"model": model, "trainable_layers": trainable_layers,
                                                  "dtype": dtype, "prompt": prompt})
         super().__init__(observation_space, action_space, lr_schedule,
                          net_arch=DEFAULT_NET_ARCH if net_arch is None else net_arch, **kwargs)
+        self.legal_only = legal_only
+        self._legal: torch.Tensor | None = None  # (B, 3) bool: the legal actions of the batch being evaluated
 
     def _build(self, lr_schedule) -> None:
         """SB3's build without orthogonal init of the backbone and without its optimizer: the
@@ -115,6 +123,36 @@ class LLMActorCriticPolicy(ActorCriticPolicy):
                 module.apply(partial(self.init_weights, gain=gain))
         self._initial_lr = lr_schedule(1)
         self._optimizer = None
+
+    @contextmanager
+    def _legal_actions_of(self, obs: torch.Tensor) -> Iterator[None]:
+        """While SB3 evaluates ``obs``, hold its legal-action mask for ``_get_action_dist_from_latent``."""
+        if self.legal_only:
+            rows = obs.detach().cpu().numpy()
+            self._legal = torch.tensor([legal_actions(decode(row)) for row in rows])
+        try:
+            yield
+        finally:
+            self._legal = None
+
+    def _get_action_dist_from_latent(self, latent_pi: torch.Tensor):
+        distribution = super()._get_action_dist_from_latent(latent_pi)
+        if self._legal is None:
+            return distribution
+        logits = distribution.distribution.logits.masked_fill(~self._legal, torch.finfo(latent_pi.dtype).min)
+        return self.action_dist.proba_distribution(action_logits=logits)
+
+    def forward(self, obs: torch.Tensor, deterministic: bool = False):
+        with self._legal_actions_of(obs):
+            return super().forward(obs, deterministic)
+
+    def evaluate_actions(self, obs: torch.Tensor, actions: torch.Tensor):
+        with self._legal_actions_of(obs):
+            return super().evaluate_actions(obs, actions)
+
+    def get_distribution(self, obs: torch.Tensor):
+        with self._legal_actions_of(obs):
+            return super().get_distribution(obs)
 
     @property
     def optimizer(self) -> torch.optim.Optimizer:
