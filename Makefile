@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 
 .PHONY: setup test lint bench bench-core bench-policy bench-sims bench-eval sumo-networks eval-sumo eval-highway eval-cross \
-	eval-ablation eval-safety eval-robustness eval-larl eval-larl-seeds report train-three-lane train-challenging train-simple-reward train-baselines ship-checkpoints reward-ranking \
+	eval-ablation eval-safety eval-robustness eval-larl eval-larl-seeds report train-three-lane train-challenging train-simple-reward train-baselines eval-baselines ship-checkpoints reward-ranking \
 	train-plus-three-lane train-plus-challenging eval-larl-plus \
 	train-legal-three-lane train-legal-challenging eval-larl-legal
 
@@ -126,6 +126,17 @@ train-baselines:
 	for a in $(BASELINE_ALGOS); do for p in $(PROTOCOLS); do out=runs/$${p}__$${a}__seed$(SEED); \
 		$(PY) -m larl.train --algo $$a --sim highway --scenario $$p --timesteps $(BASELINE_STEPS) --seed $(SEED) \
 		--out $$out $$( [ -f $$out/checkpoints/last.pt ] && echo --resume ) || exit 1; done; done
+
+# the paper's baselines on both protocols in both simulators: SO-DM and DRB-FSM (the planner without slack), the
+# LLM zero-shot, and each RL baseline whose checkpoint is shipped (eval/checkpoints/<algo>-<protocol>)
+PAPER_RULE_SYSTEMS = so-dm drb-fsm
+eval-baselines:
+	for s in highway sumo; do for d in $(PAPER_RULE_SYSTEMS); do $(EVAL) --sim $$s --decider $$d --protocol all \
+		|| exit 1; done; $(EVAL) --sim $$s --decider llm-zero-shot --compile --protocol all || exit 1; \
+		for a in $(BASELINE_ALGOS); do for p in $(PROTOCOLS); do if [ -f eval/checkpoints/$$a-$$p/checkpoints/last.pt ]; \
+		then $(EVAL) --sim $$s --decider $$a --protocol $$p || exit 1; \
+		else echo "$$a $$p: no shipped checkpoint (make train-baselines): not evaluated"; fi; done; done; done
+	$(PY) -m larl.report
 
 # each method's protocol runs → eval/checkpoints/: seed 0 as <method>-<protocol> (the shipped checkpoint), training
 # seeds 1 and 2 where trained as <method>-<protocol>-seed<N> (make eval-larl-seeds; not package data); LA-RL, LA-RL+

@@ -57,12 +57,31 @@ def discounted_returns(rewards: list[float], gamma: float) -> np.ndarray:
     return out
 
 
+def _request(args: TrainArgs, config: WarmStartConfig) -> str:
+    """What a demonstration file was driven with: demonstrator, mix, simulator, reward, γ, seed and config."""
+    fields = ("warm_start", "scenario", "sim", "reward", "planner", "variant", "gamma", "seed", "vehicles_count",
+              "duration")
+    return json.dumps({**{name: getattr(args, name) for name in fields}, **asdict(config)}, sort_keys=True)
+
+
+def _stored(path: Path, request: str) -> Demonstrations | None:
+    """The demonstrations in ``path`` if they were driven as ``request`` asks (else None: drive them again)."""
+    try:
+        with np.load(path) as data:
+            if str(data["request"]) != request:
+                return None
+            return Demonstrations(**{name: data[name] for name in data.files if name != "request"})
+    except (OSError, ValueError, KeyError):  # missing, unreadable or from before the request was kept
+        return None
+
+
 def demonstrations(args: TrainArgs, config: WarmStartConfig, path: Path | None = None) -> Demonstrations:
     """The ``args.warm_start`` decider driving ``config.episodes`` episodes of the run's training mix; kept in
-    ``path`` (``.npz``) when given, and read from it when it exists (a resumed warm start drives nothing)."""
-    if path is not None and path.is_file():
-        with np.load(path) as data:
-            return Demonstrations(**{name: data[name] for name in data.files})
+    ``path`` (``.npz``) when given, and read from it when it was driven with the same arguments (a resumed
+    warm start drives nothing; a file driven otherwise is driven again and replaced)."""
+    request = _request(args, config)
+    if path is not None and (stored := _stored(path, request)) is not None:
+        return stored
     from larl.deciders import make_decider
     from larl.trainers import trainer
 
@@ -88,7 +107,7 @@ def demonstrations(args: TrainArgs, config: WarmStartConfig, path: Path | None =
                            np.asarray(episodes))
     if path is not None:
         tmp = path.with_name(f".{path.name}.tmp.npz")
-        np.savez_compressed(tmp, **asdict(demos))
+        np.savez_compressed(tmp, request=np.asarray(request), **asdict(demos))
         tmp.replace(path)
     return demos
 
@@ -117,10 +136,22 @@ def fit(policy, demos: Demonstrations, config: WarmStartConfig, seed: int) -> di
     held_out = demos.episodes >= int(np.ceil((1 - HELD_OUT) * config.episodes))
     kept = (demos.actions != ACTION_KEEP) | (rng.random(len(demos.actions)) < config.keep_fraction)
     train, test = np.flatnonzero(kept & ~held_out), np.flatnonzero(kept & held_out)
-    observations = torch.as_tensor(demos.observations)
-    actions, returns = torch.as_tensor(demos.actions), torch.as_tensor(demos.returns, dtype=torch.float32)
     extractor, max_cached = policy.features_extractor, policy.features_extractor.max_cached
     extractor.max_cached = max(max_cached, len(train) + len(test))  # the frozen layers run once per decision
+    try:
+        return _fit_epochs(policy, demos, (train, test), config, rng)
+    finally:
+        policy.set_training_mode(False)
+        policy.clear_cache()
+        extractor.max_cached = max_cached
+
+
+def _fit_epochs(policy, demos: Demonstrations, split: tuple[np.ndarray, np.ndarray], config: WarmStartConfig,
+                rng: np.random.Generator) -> dict:
+    """:func:`fit`'s Adam epochs over the ``split`` (train, held-out indices) and the agreement it reaches."""
+    train, test = split
+    observations = torch.as_tensor(demos.observations)
+    actions, returns = torch.as_tensor(demos.actions), torch.as_tensor(demos.returns, dtype=torch.float32)
     parameters = policy.trainable_parameters()
     optimizer = torch.optim.Adam(parameters, lr=config.learning_rate)
     policy.set_training_mode(True)
@@ -140,13 +171,9 @@ def fit(policy, demos: Demonstrations, config: WarmStartConfig, seed: int) -> di
             total["value"] += value_loss.item() * len(batch)
         losses.append({name: value / max(len(order), 1) for name, value in total.items()})
     policy.set_training_mode(False)
-    result = {"losses_per_epoch": losses,
-              "agreement_train": agreement(policy, demos.observations[train], demos.actions[train], config.batch_size),
-              "agreement_held_out": agreement(policy, demos.observations[test], demos.actions[test],
-                                              config.batch_size)}
-    policy.clear_cache()
-    extractor.max_cached = max_cached
-    return result
+    return {"losses_per_epoch": losses,
+            "agreement_train": agreement(policy, demos.observations[train], demos.actions[train], config.batch_size),
+            "agreement_held_out": agreement(policy, demos.observations[test], demos.actions[test], config.batch_size)}
 
 
 def warm_start(policy, args: TrainArgs, out: Path, config: WarmStartConfig | None = None) -> dict:

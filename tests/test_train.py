@@ -16,6 +16,7 @@ from larl.reward import LARL_COMPONENTS
 from larl.ship import ship
 from larl.train import main, parse_args, read_progress, warm_start_lines
 from larl.trainers import trainer
+from larl.warm_start import demonstrations as load_demonstrations
 from larl.warm_start import discounted_returns, warm_start
 
 TOP = "features_extractor.backbone.trainable.0.gate_up"
@@ -148,6 +149,13 @@ def test_a_warm_start_imitates_the_demonstrator_and_fits_the_value_head(tmp_path
     assert "lane keep" in (tmp_path / "warm_start.json").read_text()
     demonstrations = np.load(tmp_path / "demonstrations.npz")
     assert len(demonstrations["actions"]) == 100 and set(demonstrations["actions"]) <= {0, 1, 2}  # kept for a resume
+    marked = {name: demonstrations[name] for name in demonstrations.files}
+    np.savez(tmp_path / "demonstrations.npz", **{**marked, "returns": np.full(100, 7.0)})
+    path = tmp_path / "demonstrations.npz"
+    assert (load_demonstrations(args, config, path).returns == 7.0).all()  # the same request: read, not driven
+    args.gamma = 0.5  # another discount: the file is not this request's, so it is driven again and replaced
+    assert not (load_demonstrations(args, config, path).returns == 7.0).any()
+    assert '"gamma": 0.5' in str(np.load(path)["request"])
     assert "imitated the rule decider on 10 episodes" in "\n".join(warm_start_lines(tmp_path))
     after = policy.trainable_state_dict()
     for head in ("action_net.weight", "value_net.weight", TOP):
