@@ -9,7 +9,7 @@ PIP := $(PY) -m pip
 .PHONY: setup test lint bench bench-core bench-policy bench-sims bench-eval sumo-networks eval-sumo eval-highway eval-cross \
 	eval-ablation eval-safety eval-robustness eval-larl eval-larl-seeds report train-three-lane train-challenging train-simple-reward train-baselines eval-baselines ship-checkpoints reward-ranking \
 	train-plus-three-lane train-plus-challenging eval-larl-plus \
-	train-legal-three-lane train-legal-challenging eval-larl-legal
+	train-legal-three-lane train-legal-challenging eval-larl-legal train-commit-three-lane train-commit-challenging eval-larl-commit
 
 setup:
 	$(PYTHON) -m venv $(VENV)
@@ -113,6 +113,11 @@ train-legal-three-lane train-legal-challenging: train-legal-%:
 	$(TRAIN) --method larl-legal --scenario $* --out runs/$*__larl-legal__seed$(SEED) \
 		$(call resume,runs/$*__larl-legal__seed$(SEED))
 
+# LA-RL+ commit (larl-commit, beyond the paper: LA-RL+ legal that cannot abort its own changes), the same
+train-commit-three-lane train-commit-challenging: train-commit-%:
+	$(TRAIN) --method larl-commit --scenario $* --out runs/$*__larl-commit__seed$(SEED) \
+		$(call resume,runs/$*__larl-commit__seed$(SEED))
+
 # the simple-reward ablation (Table III): LA-RL trained with highway-env's reward on the challenging mix
 train-simple-reward:
 	$(TRAIN) --scenario challenging --reward simple --out runs/challenging__larl-simple-reward__seed$(SEED) \
@@ -151,11 +156,12 @@ ship-checkpoints:
 	$(call ship_method,larl,train)
 	$(call ship_method,larl-plus,train-plus)
 	$(call ship_method,larl-legal,train-legal)
+	$(call ship_method,larl-commit,train-commit)
 	$(PY) -m larl.ship runs/challenging__larl-simple-reward__seed0 eval/checkpoints/larl-simple-reward-challenging --replace
 
 # each protocol's shipped checkpoint (LA-RL's, LA-RL+'s) on its protocol in both simulators; training seeds 1
 # and 2 in highway-env (eval-larl-seeds: their shipped files, eval/checkpoints/larl-<protocol>-seed<N>)
-eval-larl eval-larl-plus eval-larl-legal: eval-%:
+eval-larl eval-larl-plus eval-larl-legal eval-larl-commit: eval-%:
 	for s in highway sumo; do for p in $(PROTOCOLS); do $(EVAL) --decider $* --compile --sim $$s --protocol $$p \
 		|| exit 1; done; done
 	$(PY) -m larl.report

@@ -13,6 +13,9 @@ and the checkpoint checks use):
 - ``larl-legal``: LA-RL+ that also reads the ``informed`` prompt (front TTCs, the legal actions) and
   chooses among the legal actions only (``legal_only``: an action that changes nothing has probability
   0), so lane keep is a choice of its own wherever a change is possible;
+- ``larl-commit``: LA-RL+ legal that cannot abort its own changes (``commit_changes``: during a change
+  lane keep is its only action; the planner still aborts a change into a blocked lane), so a sampled
+  abort never cuts a change short in training;
 - ``keep``: always lane keep (the planner alone, car-following);
 - ``rule``: a gap-acceptance overtaking rule — when the leader in the ego's lane is within
   ``RuleConfig.lookahead`` and slower than the ego, change to the adjacent lane (left first) whose
@@ -194,7 +197,9 @@ def _baseline_info(label: str, algo: str) -> DeciderInfo:
     return DeciderInfo(label, _baseline, checkpoint=True, actions="meta", algo=algo, trainer=_baseline_trainer)
 
 
-PAPER_POLICY = {"prompt": "paper", "legal_only": False, "warm_start": ""}  # the paper's prompt, choice; no warm start
+# the paper's prompt and three-way choice, no warm start
+PAPER_POLICY = {"prompt": "paper", "legal_only": False, "commit_changes": False, "warm_start": ""}
+LEGAL_POLICY = {"gamma": LONG_HORIZON_GAMMA, "prompt": "informed", "legal_only": True, "warm_start": ""}
 REGISTRY: dict[str, DeciderInfo] = {
     "larl": DeciderInfo("LA-RL", _policy, checkpoint=True, llm=True, algo="ppo-llm", trainer=_llm_trainer,
                         training={"gamma": PPOConfig.gamma, **PAPER_POLICY}),
@@ -203,8 +208,10 @@ REGISTRY: dict[str, DeciderInfo] = {
                              training={"gamma": LONG_HORIZON_GAMMA, **PAPER_POLICY}),
     "larl-legal": DeciderInfo(f"LA-RL+ legal (γ = {LONG_HORIZON_GAMMA:g}, informed prompt, legal actions only)",
                               _policy, checkpoint=True, llm=True, algo="ppo-llm", trainer=_llm_trainer,
-                              training={"gamma": LONG_HORIZON_GAMMA, "prompt": "informed", "legal_only": True,
-                                        "warm_start": ""}),
+                              training={**LEGAL_POLICY, "commit_changes": False}),
+    "larl-commit": DeciderInfo(f"LA-RL+ commit (γ = {LONG_HORIZON_GAMMA:g}, informed prompt, no aborts)", _policy,
+                               checkpoint=True, llm=True, algo="ppo-llm", trainer=_llm_trainer,
+                               training={**LEGAL_POLICY, "commit_changes": True}),
     "keep": DeciderInfo("Lane keep + MPC", lambda *_: KeepDecider()),
     "rule": DeciderInfo("Rule (gap acceptance) + MPC", lambda *_: RuleDecider()),
     "so-dm": DeciderInfo("SO-DM System", _so_dm, planner="hard"),

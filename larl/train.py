@@ -76,6 +76,8 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
                         ("prompt", PROMPT_VARIANTS)):
         if getattr(args, name) not in known:
             parser.error(f"unknown --{name} {getattr(args, name)!r}; known: {', '.join(known)}")
+    if args.commit_changes and not args.legal_only:
+        parser.error("--commit-changes masks the abort of a change: it needs --legal-only")
     if args.warm_start:
         try:
             demonstrator = decider_info(args.warm_start)

@@ -45,6 +45,9 @@ class TrainArgs:
     legal_only: bool = field(default=False, metadata={
         "help": "give the actions that change nothing (a change off the road, the change under way asked for "
                 "again) probability 0 (beyond the paper; default: the paper's three-way choice everywhere)"})
+    commit_changes: bool = field(default=False, metadata={
+        "help": "with --legal-only, also give the abort of a change under way probability 0 (a started change is "
+                "the planner's to abort)"})
     warm_start: str = field(default="", metadata={
         "help": "a planner-only decider (e.g. rule) that the policy imitates before PPO (larl.warm_start); "
                 "default: none (the paper's)"})

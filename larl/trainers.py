@@ -35,7 +35,7 @@ def _mix(args: TrainArgs, **kwargs) -> ScenarioMix:
 # larl.train options (TrainArgs fields) that only some algorithms honour (Trainer.options); another
 # algorithm given one of them away from its default is a command-line error
 ALGORITHM_OPTIONS = ("model", "trainable_layers", "dtype", "n_steps", "n_epochs", "ent_coef", "gamma", "prompt",
-                     "legal_only", "compile", "warm_start")
+                     "legal_only", "commit_changes", "compile", "warm_start")
 
 
 class Trainer:
@@ -85,7 +85,8 @@ class LLMTrainer(Trainer):
 
     def policy_kwargs(self, args: TrainArgs) -> dict:
         return {"model": args.model or None, "trainable_layers": args.trainable_layers, "dtype": args.dtype,
-                "prompt": args.prompt, "legal_only": args.legal_only}
+                "prompt": args.prompt, "legal_only": args.legal_only,
+                "commit_changes": args.commit_changes}
 
     def model(self, args: TrainArgs, env) -> BaseAlgorithm:
         from stable_baselines3 import PPO

@@ -126,6 +126,8 @@ def test_a_named_configuration_takes_only_checkpoints_trained_as_it_is_defined(t
     legal = save_checkpoint(tmp_path / "legal.pt", **{k: checkpoint[k] for k in (
         "trainable", "optimizer", "num_timesteps", "config", "observation_dim")})
     check_decider_checkpoint("larl-legal", legal)
+    with pytest.raises(ValueError, match="commit_changes = False; the larl-commit decider is defined with commit_chan"):
+        check_decider_checkpoint("larl-commit", legal)
     with pytest.raises(ValueError, match="prompt = informed; the larl-plus decider is defined with prompt = paper"):
         check_decider_checkpoint("larl-plus", legal)
     with pytest.raises(ValueError, match="with prompt = paper; the larl-legal decider is defined with prompt = inf"):

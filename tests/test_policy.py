@@ -261,3 +261,9 @@ def test_legal_only_gives_the_actions_that_change_nothing_probability_zero_in_ac
     torch.testing.assert_close(evaluated, log_prob)  # PPO's ratio sees the same masked distribution
     plain_entropy = policy.evaluate_actions(batch, actions)[2]
     assert torch.isfinite(entropy).all() and (entropy[50:] < plain_entropy[50:]).all()
+    committed = make_policy(env, dtype="float32", legal_only=True, commit_changes=True)
+    committed.load_trainable_state_dict(policy.trainable_state_dict())
+    np.testing.assert_allclose(committed.action_probabilities(obs[1:2]), [[0.0, 1.0, 0.0]])  # no abort: keep only
+    np.testing.assert_allclose(committed.action_probabilities(obs[[0, 2]]), probs[[0, 2]], atol=1e-6)
+    with pytest.raises(ValueError, match="commit_changes masks the abort of a change: it needs legal_only"):
+        make_policy(env, commit_changes=True)

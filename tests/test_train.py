@@ -97,6 +97,7 @@ def test_training_runs_on_sumo_with_parallel_processes(tmp_path):
     (["--method", "larl-plus", "--warm-start", "rule"], "--warm-start rule contradicts --method larl-plus"),
     (["--method", "larl-plus", "--prompt", "informed"], "--prompt informed contradicts --method larl-plus"),
     (["--method", "larl-plus", "--legal-only"], "--legal-only True contradicts --method larl-plus"),
+    (["--commit-changes"], "--commit-changes masks the abort of a change: it needs --legal-only"),
     (["--resume"], "--resume needs --out"),
     (["--resume", "--out", "no-such-run"], "no checkpoint at no-such-run/checkpoints/last.pt"),
 ])
@@ -113,6 +114,8 @@ def test_a_named_method_sets_the_options_that_define_it():
     assert parse_args([]).gamma == PPOConfig.gamma  # the paper's by default
     legal = parse_args(["--method", "larl-legal", *FAST])
     assert (legal.gamma, legal.prompt, legal.legal_only) == (LONG_HORIZON_GAMMA, "informed", True)
+    commit = parse_args(["--method", "larl-commit", *FAST])
+    assert (commit.legal_only, commit.commit_changes, commit.prompt) == (True, True, "informed")
     kwargs = trainer("ppo-llm").policy_kwargs
     assert kwargs(legal)["legal_only"] and not kwargs(args)["legal_only"]  # saved with the checkpoint
     args.vehicles_count, args.duration = 3, 2

@@ -47,13 +47,14 @@ def is_legal(action: int, lane: int, lanes: int) -> bool:
     raise ValueError(f"unknown action {action!r}; expected 0 (left), 1 (keep) or 2 (right)")
 
 
-def legal_actions(state: TrafficState) -> tuple[bool, bool, bool]:
+def legal_actions(state: TrafficState, commit: bool = False) -> tuple[bool, bool, bool]:
     """Which of (left, keep, right) change something in ``state`` (:class:`ReferenceTracker`'s semantics):
     not changing, the changes that stay on the road and lane keep; during a change, lane keep (it
-    continues the change, as the action toward the target does) and the opposite action (it aborts)."""
+    continues the change, as the action toward the target does) and the opposite action (it aborts),
+    or with ``commit`` lane keep alone (a change, once started, is the planner's to abort)."""
     if state.changing:
         toward_right = state.lane_center(state.target_lane) > state.ego.y
-        return (toward_right, True, not toward_right)
+        return (toward_right and not commit, True, not toward_right and not commit)
     lane = state.lane_of(state.ego.y)
     return tuple(is_legal(action, lane, state.lanes) for action in (ACTION_LEFT, ACTION_KEEP, ACTION_RIGHT))
 

@@ -95,18 +95,22 @@ class LLMActorCriticPolicy(ActorCriticPolicy):
     ``dtype`` of the frozen layers ("bfloat16" or "float32"), ``prompt`` variant (:mod:`larl.prompt`),
     ``legal_only`` (beyond the paper): the actions that change nothing in a state
     (:func:`larl.planner.reference.legal_actions`: a change off the road, the change under way asked
-    for again) get probability 0, in acting and in PPO's log-probabilities and entropy alike.
+    for again) get probability 0, in acting and in PPO's log-probabilities and entropy alike;
+    ``commit_changes`` (with ``legal_only``) also the abort of the change under way, so that a change
+    once started is driven to its end unless the planner aborts it.
     """
 
     def __init__(self, observation_space, action_space, lr_schedule, model: str | None = None,
                  trainable_layers: int = 1, dtype: str = "bfloat16", prompt: str = "paper", legal_only: bool = False,
-                 net_arch=None, **kwargs) -> None:
+                 commit_changes: bool = False, net_arch=None, **kwargs) -> None:
+        if commit_changes and not legal_only:
+            raise ValueError("commit_changes masks the abort of a change: it needs legal_only")
         kwargs.update(features_extractor_class=LLMFeaturesExtractor, share_features_extractor=True,
                       features_extractor_kwargs={"model": model, "trainable_layers": trainable_layers,
                                                  "dtype": dtype, "prompt": prompt})
         super().__init__(observation_space, action_space, lr_schedule,
                          net_arch=DEFAULT_NET_ARCH if net_arch is None else net_arch, **kwargs)
-        self.legal_only = legal_only
+        self.legal_only, self.commit_changes = legal_only, commit_changes
         self._legal: torch.Tensor | None = None  # (B, 3) bool: the legal actions of the batch being evaluated
 
     def _build(self, lr_schedule) -> None:
@@ -129,7 +133,7 @@ class LLMActorCriticPolicy(ActorCriticPolicy):
         """While SB3 evaluates ``obs``, hold its legal-action mask for ``_get_action_dist_from_latent``."""
         if self.legal_only:
             rows = obs.detach().cpu().numpy()
-            self._legal = torch.tensor([legal_actions(decode(row)) for row in rows])
+            self._legal = torch.tensor([legal_actions(decode(row), self.commit_changes) for row in rows])
         try:
             yield
         finally:
