@@ -102,21 +102,18 @@ resume = $(if $(wildcard $(1)/checkpoints/last.pt),--resume,)
 train-three-lane train-challenging: train-%:
 	$(TRAIN) --scenario $* --out runs/$*__larl__seed$(SEED) $(call resume,runs/$*__larl__seed$(SEED))
 
-# LA-RL+ (larl-plus, beyond the paper: γ = LONG_HORIZON_GAMMA, larl/config.py), the same per protocol and seed
+# the named configurations beyond the paper (larl/deciders.py), the same per protocol and seed:
+# LA-RL+ (larl-plus: γ = LONG_HORIZON_GAMMA, larl/config.py), LA-RL+ legal (larl-legal: also the informed prompt
+# and the legal actions only) and LA-RL+ commit (larl-commit: LA-RL+ legal that cannot abort its own changes).
+# $(call train_method,<method>,<protocol>)
+train_method = $(TRAIN) --method $(1) --scenario $(2) --out runs/$(2)__$(1)__seed$(SEED) \
+	$(call resume,runs/$(2)__$(1)__seed$(SEED))
 train-plus-three-lane train-plus-challenging: train-plus-%:
-	$(TRAIN) --method larl-plus --scenario $* --out runs/$*__larl-plus__seed$(SEED) \
-		$(call resume,runs/$*__larl-plus__seed$(SEED))
-
-# LA-RL+ legal (larl-legal, beyond the paper: LA-RL+ reading the informed prompt and choosing among the legal
-# actions only, larl/deciders.py), the same per protocol and seed
+	$(call train_method,larl-plus,$*)
 train-legal-three-lane train-legal-challenging: train-legal-%:
-	$(TRAIN) --method larl-legal --scenario $* --out runs/$*__larl-legal__seed$(SEED) \
-		$(call resume,runs/$*__larl-legal__seed$(SEED))
-
-# LA-RL+ commit (larl-commit, beyond the paper: LA-RL+ legal that cannot abort its own changes), the same
+	$(call train_method,larl-legal,$*)
 train-commit-three-lane train-commit-challenging: train-commit-%:
-	$(TRAIN) --method larl-commit --scenario $* --out runs/$*__larl-commit__seed$(SEED) \
-		$(call resume,runs/$*__larl-commit__seed$(SEED))
+	$(call train_method,larl-commit,$*)
 
 # the simple-reward ablation (Table III): LA-RL trained with highway-env's reward on the challenging mix
 train-simple-reward:
@@ -145,7 +142,7 @@ eval-baselines:
 
 # each method's protocol runs → eval/checkpoints/: seed 0 as <method>-<protocol> (the shipped checkpoint), training
 # seeds 1 and 2 where trained as <method>-<protocol>-seed<N> (make eval-larl-seeds; not package data); LA-RL, LA-RL+
-# where trained, and the simple-reward ablation's seed 0 (no optimizer state).
+# legal, LA-RL+ commit where trained, and the simple-reward ablation's seed 0 (no optimizer state).
 # $(call ship_method,<method>,<its training target>)
 ship_method = for p in $(PROTOCOLS); do for s in 0 1 2; do run=runs/$${p}__$(1)__seed$$s; \
 	dest=eval/checkpoints/$(1)-$$p$$([ $$s = 0 ] || echo -seed$$s); if [ -d $$run ]; then \
@@ -159,7 +156,7 @@ ship-checkpoints:
 	$(call ship_method,larl-commit,train-commit)
 	$(PY) -m larl.ship runs/challenging__larl-simple-reward__seed0 eval/checkpoints/larl-simple-reward-challenging --replace
 
-# each protocol's shipped checkpoint (LA-RL's, LA-RL+'s) on its protocol in both simulators; training seeds 1
+# each protocol's shipped checkpoint (LA-RL's, or a named configuration's) on its protocol in both simulators; training seeds 1
 # and 2 in highway-env (eval-larl-seeds: their shipped files, eval/checkpoints/larl-<protocol>-seed<N>)
 eval-larl eval-larl-plus eval-larl-legal eval-larl-commit: eval-%:
 	for s in highway sumo; do for p in $(PROTOCOLS); do $(EVAL) --decider $* --compile --sim $$s --protocol $$p \

@@ -394,7 +394,7 @@ def methods_table() -> pd.DataFrame:
                           "Language model": "yes" if info.llm else "no", "Planner": info.planner
                           if info.actions == "lateral" else "none (meta-actions)", "Actions": info.actions,
                           "Trained with": ", ".join(f"{k} = {v}" for k, v in info.training.items()
-                                                            if v not in ("", False)) or "–"}  # off: not shown
+                                                            if v is not False and v != "") or "–"}  # off: not shown
                          for name, info in REGISTRY.items()])
 
 
