@@ -9,7 +9,8 @@ PIP := $(PY) -m pip
 .PHONY: setup test lint bench bench-core bench-policy bench-sims bench-eval sumo-networks eval-sumo eval-highway eval-cross \
 	eval-ablation eval-safety eval-robustness eval-larl eval-larl-seeds report train-three-lane train-challenging train-simple-reward train-baselines eval-baselines ship-checkpoints reward-ranking \
 	train-plus-three-lane train-plus-challenging eval-larl-plus \
-	train-legal-three-lane train-legal-challenging eval-larl-legal train-commit-three-lane train-commit-challenging eval-larl-commit
+	train-legal-three-lane train-legal-challenging eval-larl-legal train-commit-three-lane train-commit-challenging eval-larl-commit \
+	train-1hz-three-lane train-1hz-challenging eval-larl-1hz
 
 setup:
 	$(PYTHON) -m venv $(VENV)
@@ -97,14 +98,16 @@ report:
 # TRAIN_FLAGS: more larl.train options.
 SEED ?= 0
 TRAIN_FLAGS ?=
-TRAIN = $(PY) -m larl.train --sim highway --timesteps 40000 --n-envs 1 --compile --seed $(SEED) $(TRAIN_FLAGS)
+STEPS ?= 40000
+TRAIN = $(PY) -m larl.train --sim highway --timesteps $(STEPS) --n-envs 1 --compile --seed $(SEED) $(TRAIN_FLAGS)
 resume = $(if $(wildcard $(1)/checkpoints/last.pt),--resume,)
 train-three-lane train-challenging: train-%:
 	$(TRAIN) --scenario $* --out runs/$*__larl__seed$(SEED) $(call resume,runs/$*__larl__seed$(SEED))
 
 # the named configurations beyond the paper (larl/deciders.py), the same per protocol and seed:
 # LA-RL+ (larl-plus: γ = LONG_HORIZON_GAMMA, larl/config.py), LA-RL+ legal (larl-legal: also the informed prompt
-# and the legal actions only) and LA-RL+ commit (larl-commit: LA-RL+ legal that cannot abort its own changes).
+# and the legal actions only), LA-RL+ commit (larl-commit: LA-RL+ legal that cannot abort its own changes) and
+# LA-RL 1 Hz (below).
 # $(call train_method,<method>,<protocol>)
 train_method = $(TRAIN) --method $(1) --scenario $(2) --out runs/$(2)__$(1)__seed$(SEED) \
 	$(call resume,runs/$(2)__$(1)__seed$(SEED))
@@ -114,6 +117,10 @@ train-legal-three-lane train-legal-challenging: train-legal-%:
 	$(call train_method,larl-legal,$*)
 train-commit-three-lane train-commit-challenging: train-commit-%:
 	$(call train_method,larl-commit,$*)
+# LA-RL 1 Hz (larl-1hz: LA-RL+ commit deciding once a second, γ = 0.8), SLOW_DECISION_TIMESTEPS decisions
+train-1hz-three-lane train-1hz-challenging: STEPS = $(shell $(PY) -c "from larl.config import SLOW_DECISION_TIMESTEPS as n; print(n)")
+train-1hz-three-lane train-1hz-challenging: train-1hz-%:
+	$(call train_method,larl-1hz,$*)
 
 # the simple-reward ablation (Table III): LA-RL trained with highway-env's reward on the challenging mix
 train-simple-reward:
@@ -142,7 +149,7 @@ eval-baselines:
 
 # each method's protocol runs → eval/checkpoints/: seed 0 as <method>-<protocol> (the shipped checkpoint), training
 # seeds 1 and 2 where trained as <method>-<protocol>-seed<N> (make eval-larl-seeds; not package data); LA-RL, LA-RL+
-# legal, LA-RL+ commit where trained, and the simple-reward ablation's seed 0 (no optimizer state).
+# legal, LA-RL+ commit and LA-RL 1 Hz where trained, and the simple-reward ablation's seed 0 (no optimizer state).
 # $(call ship_method,<method>,<its training target>)
 ship_method = for p in $(PROTOCOLS); do for s in 0 1 2; do run=runs/$${p}__$(1)__seed$$s; \
 	dest=eval/checkpoints/$(1)-$$p$$([ $$s = 0 ] || echo -seed$$s); if [ -d $$run ]; then \
@@ -154,11 +161,12 @@ ship-checkpoints:
 	$(call ship_method,larl-plus,train-plus)
 	$(call ship_method,larl-legal,train-legal)
 	$(call ship_method,larl-commit,train-commit)
+	$(call ship_method,larl-1hz,train-1hz)
 	$(PY) -m larl.ship runs/challenging__larl-simple-reward__seed0 eval/checkpoints/larl-simple-reward-challenging --replace
 
 # each protocol's shipped checkpoint (LA-RL's, or a named configuration's) on its protocol in both simulators; training seeds 1
 # and 2 in highway-env (eval-larl-seeds: their shipped files, eval/checkpoints/larl-<protocol>-seed<N>)
-eval-larl eval-larl-plus eval-larl-legal eval-larl-commit: eval-%:
+eval-larl eval-larl-plus eval-larl-legal eval-larl-commit eval-larl-1hz: eval-%:
 	for s in highway sumo; do for p in $(PROTOCOLS); do $(EVAL) --decider $* --compile --sim $$s --protocol $$p \
 		|| exit 1; done; done
 	$(PY) -m larl.report

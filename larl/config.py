@@ -393,6 +393,15 @@ class PPOConfig:
 # by 0.8^12 ≈ 0.07. The same 5-s horizon at Δt = CONTROL_STEP is γ = 0.8^Δt ≈ 0.956 per decision.
 LONG_HORIZON_GAMMA = round(PPOConfig.gamma ** CONTROL_STEP, 3)
 
+# [choice] LA-RL 1 Hz (beyond the paper, ``larl-1hz``, :mod:`larl.decision_period`): a lateral decision every
+# second, lane keep in the 0.2-s planner steps between, so the paper's γ = 0.8 is again the 5-s horizon it is at
+# highway-env's 1-Hz decisions. At 5 Hz a sampled policy (p(change) ~ 0.1 per decision) starts its next change
+# ~2 s after the last ends, within min_change_interval, and PPO learns that changes cost (the larl-legal and
+# larl-commit trainings, issue 16). Budget: 16,000 decisions = 16,000 s of driving, twice the paper's 40,000
+# decisions × 0.2 s, at ~4 decisions/s here (five planner steps each).
+SLOW_DECISION_PERIOD = round(1.0 / CONTROL_STEP)  # control steps per decision (1 s)
+SLOW_DECISION_TIMESTEPS = 16_000  # decisions in training (larl.train --timesteps; make train-1hz-<protocol>)
+
 
 # [choice] warm start (beyond the paper, ``larl.warm_start``): before PPO the actor-critic imitates a
 # demonstrator decider on the training mix. The rule decider's overtakes earn the LA-RL reward more than

@@ -16,6 +16,8 @@ and the checkpoint checks use):
 - ``larl-commit``: LA-RL+ legal that cannot abort its own changes (``commit_changes``: during a change
   lane keep is its only action; the planner still aborts a change into a blocked lane), so a sampled
   abort never cuts a change short in training;
+- ``larl-1hz``: LA-RL+ commit deciding once a second (``decision_period``: lane keep in the planner steps
+  between, :mod:`larl.decision_period`) with the paper's γ = 0.8, the 5-s horizon at that rate;
 - ``keep``: always lane keep (the planner alone, car-following);
 - ``rule``: a gap-acceptance overtaking rule — when the leader in the ego's lane is within
   ``RuleConfig.lookahead`` and slower than the ego, change to the adjacent lane (left first) whose
@@ -40,7 +42,16 @@ from typing import Protocol
 
 import numpy as np
 
-from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT, LONG_HORIZON_GAMMA, PPOConfig, RuleConfig
+from larl.config import (
+    ACTION_KEEP,
+    ACTION_LEFT,
+    ACTION_RIGHT,
+    LONG_HORIZON_GAMMA,
+    SLOW_DECISION_PERIOD,
+    PPOConfig,
+    RuleConfig,
+)
+from larl.decision_period import PeriodicDecider
 from larl.reward import longitudinal_gap_ttc
 from larl.state import TrafficState, decode
 from larl.train_args import TrainArgs
@@ -152,7 +163,9 @@ class DeciderInfo:
 def _policy(observation_space, action_space, checkpoint: Path | None, compile: bool) -> Decider:
     if checkpoint is None:
         raise ValueError("the larl decider needs a checkpoint")
-    return PolicyDecider(Path(checkpoint), observation_space, action_space, compile)
+    decider = PolicyDecider(Path(checkpoint), observation_space, action_space, compile)
+    period = decider.policy.trained_with.get("decision_period", 1)  # a run before the option: the paper's
+    return decider if period == 1 else PeriodicDecider(decider, period)
 
 
 def _zero_shot(observation_space, action_space, checkpoint: Path | None, compile: bool) -> Decider:
@@ -198,8 +211,9 @@ def _baseline_info(label: str, algo: str) -> DeciderInfo:
 
 
 # the paper's prompt and three-way choice, no warm start
-PAPER_POLICY = {"prompt": "paper", "legal_only": False, "commit_changes": False, "warm_start": ""}
-LEGAL_POLICY = {"gamma": LONG_HORIZON_GAMMA, "prompt": "informed", "legal_only": True, "warm_start": ""}
+PAPER_POLICY = {"prompt": "paper", "legal_only": False, "commit_changes": False, "warm_start": "", "decision_period": 1}
+LEGAL_POLICY = {"gamma": LONG_HORIZON_GAMMA, "prompt": "informed", "legal_only": True, "warm_start": "",
+                "decision_period": 1}
 REGISTRY: dict[str, DeciderInfo] = {
     "larl": DeciderInfo("LA-RL", _policy, checkpoint=True, llm=True, algo="ppo-llm", trainer=_llm_trainer,
                         training={"gamma": PPOConfig.gamma, **PAPER_POLICY}),
@@ -212,6 +226,10 @@ REGISTRY: dict[str, DeciderInfo] = {
     "larl-commit": DeciderInfo(f"LA-RL+ commit (γ = {LONG_HORIZON_GAMMA:g}, informed prompt, no aborts)", _policy,
                                checkpoint=True, llm=True, algo="ppo-llm", trainer=_llm_trainer,
                                training={**LEGAL_POLICY, "commit_changes": True}),
+    "larl-1hz": DeciderInfo("LA-RL 1 Hz (decisions every 1 s, γ = 0.8, informed prompt, no aborts)", _policy,
+                            checkpoint=True, llm=True, algo="ppo-llm", trainer=_llm_trainer,
+                            training={**LEGAL_POLICY, "gamma": PPOConfig.gamma, "commit_changes": True,
+                                      "decision_period": SLOW_DECISION_PERIOD}),
     "keep": DeciderInfo("Lane keep + MPC", lambda *_: KeepDecider()),
     "rule": DeciderInfo("Rule (gap acceptance) + MPC", lambda *_: RuleDecider()),
     "so-dm": DeciderInfo("SO-DM System", _so_dm, planner="hard"),

@@ -54,7 +54,7 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
             kind = {"int": int, "float": float, "str": str}[f.type]
             parser.add_argument(f"--{f.name.replace('_', '-')}", type=kind, default=f.default, help=f.metadata["help"])
     args = TrainArgs(**vars(parser.parse_args(argv)))
-    for name in ("timesteps", "n_envs", "n_steps", "n_epochs", "trainable_layers"):
+    for name in ("timesteps", "n_envs", "n_steps", "n_epochs", "trainable_layers", "decision_period"):
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
     for name in ("vehicles_count", "duration", "ent_coef"):

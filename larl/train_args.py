@@ -48,6 +48,9 @@ class TrainArgs:
     commit_changes: bool = field(default=False, metadata={
         "help": "with --legal-only, also give the abort of a change under way probability 0 (a started change is "
                 "the planner's to abort)"})
+    decision_period: int = field(default=1, metadata={
+        "help": "control steps (0.2 s each) per lateral decision, lane keep in between (larl.decision_period; "
+                "paper: 1, a decision at every step)"})
     warm_start: str = field(default="", metadata={
         "help": "a planner-only decider (e.g. rule) that the policy imitates before PPO (larl.warm_start); "
                 "default: none (the paper's)"})

@@ -21,6 +21,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.monitor import Monitor
 
 from larl.config import PPOConfig
+from larl.decision_period import DecisionPeriodEnv
 from larl.scenario_mix import ScenarioMix, parse_scenarios
 from larl.train_args import TrainArgs
 
@@ -35,7 +36,7 @@ def _mix(args: TrainArgs, **kwargs) -> ScenarioMix:
 # larl.train options (TrainArgs fields) that only some algorithms honour (Trainer.options); another
 # algorithm given one of them away from its default is a command-line error
 ALGORITHM_OPTIONS = ("model", "trainable_layers", "dtype", "n_steps", "n_epochs", "ent_coef", "gamma", "prompt",
-                     "legal_only", "commit_changes", "compile", "warm_start")
+                     "legal_only", "commit_changes", "decision_period", "compile", "warm_start")
 
 
 class Trainer:
@@ -81,7 +82,8 @@ class LLMTrainer(Trainer):
     algo, reward, options = "ppo-llm", "larl", ALGORITHM_OPTIONS
 
     def env(self, args: TrainArgs) -> gym.Env:
-        return Monitor(_mix(args))
+        env = _mix(args)
+        return Monitor(env if args.decision_period == 1 else DecisionPeriodEnv(env, args.decision_period))
 
     def policy_kwargs(self, args: TrainArgs) -> dict:
         return {"model": args.model or None, "trainable_layers": args.trainable_layers, "dtype": args.dtype,

@@ -245,4 +245,5 @@ def load_policy(path, observation_space: spaces.Box, action_space: spaces.Discre
     policy = LLMActorCriticPolicy(observation_space, action_space, lambda _: 0.0, **kwargs)
     policy.load_trainable_state_dict(checkpoint["trainable"])
     policy.set_training_mode(False)
+    policy.trained_with = checkpoint["config"].get("args", {})  # the TrainArgs of its run (as a dict)
     return policy

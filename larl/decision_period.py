@@ -1,0 +1,83 @@
+"""Lateral decisions at a lower rate than the planner runs (beyond the paper: its decisions are at 5 Hz).
+
+With a decision period of k control steps the policy decides at steps 0, k, 2k, … of an episode and
+lane keep is applied in between (lane keep continues a change under way, :mod:`larl.planner.reference`),
+so one decision starts a change that the planner then carries out over the next 0.2-s steps; the MPC-DCBF
+planner still runs at every control step. k = 1 is the paper's (every step a decision).
+
+- training: :class:`DecisionPeriodEnv` wraps an env so that one ``step`` is one decision: k control steps,
+  their rewards summed (and each reward component, ``info["rewards"]``), ending early when the episode does;
+- evaluation: :class:`PeriodicDecider` wraps a decider so that each episode (its key) is decided at every
+  k-th call and kept in its lane otherwise, while the evaluation still records every control step.
+
+Both follow :func:`decides_at`, the one definition of when a decision is taken.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable, Sequence
+
+import gymnasium as gym
+import numpy as np
+
+from larl.config import ACTION_KEEP
+
+
+def decides_at(step: int, period: int) -> bool:
+    """Whether the policy decides at control step ``step`` (0-based, within an episode) for ``period``."""
+    return step % period == 0
+
+
+def check_period(period: int) -> int:
+    """``period`` as an int ≥ 1 (a ``ValueError`` otherwise)."""
+    if int(period) != period or period < 1:
+        raise ValueError(f"decision period {period!r}: expected a whole number of control steps >= 1")
+    return int(period)
+
+
+class DecisionPeriodEnv(gym.Wrapper):
+    """One ``step`` = one decision: the action, then lane keep, for ``period`` control steps (fewer when
+    the episode ends). Reward: the steps' sum; ``info``: the last step's, with ``rewards`` summed per
+    component and ``unsolvable`` true when any step's QP was."""
+
+    def __init__(self, env: gym.Env, period: int) -> None:
+        super().__init__(env)
+        self.period = check_period(period)
+
+    def step(self, action):
+        total, sums, unsolvable = 0.0, {}, False
+        for step in range(self.period):
+            observation, reward, terminated, truncated, info = self.env.step(action if decides_at(step, self.period)
+                                                                             else ACTION_KEEP)
+            total += reward
+            for name, value in info.get("rewards", {}).items():
+                sums[name] = sums.get(name, 0.0) + float(value)
+            unsolvable |= bool(info.get("unsolvable", False))
+            if terminated or truncated:
+                break
+        return observation, total, terminated, truncated, {**info, "rewards": sums, "unsolvable": unsolvable}
+
+
+class PeriodicDecider:
+    """``inner`` deciding each episode at every ``period``-th call for it (counted per key), lane keep
+    otherwise; only the rows due are passed to ``inner``."""
+
+    def __init__(self, inner, period: int) -> None:
+        from larl.deciders import EpisodeMemory
+
+        self.inner, self.period = inner, check_period(period)
+        self.name = inner.name
+        self._calls = EpisodeMemory(lambda: [0])  # per episode key: control steps decided so far
+
+    def decide(self, observations: np.ndarray, keys: Sequence[Hashable] | None = None) -> np.ndarray:
+        if keys is None:
+            raise ValueError("a decider with a decision period needs each row's episode key")
+        counters = [self._calls[key] for key in keys]
+        due = np.array([decides_at(counter[0], self.period) for counter in counters], dtype=bool)
+        for counter in counters:
+            counter[0] += 1
+        actions = np.full(len(observations), ACTION_KEEP)
+        if due.any():
+            due_keys = [key for key, is_due in zip(keys, due, strict=True) if is_due]
+            actions[due] = self.inner.decide(np.asarray(observations)[due], due_keys)
+        return actions
