@@ -397,10 +397,10 @@ LONG_HORIZON_GAMMA = round(PPOConfig.gamma ** CONTROL_STEP, 3)
 # second, lane keep in the 0.2-s planner steps between, so the paper's γ = 0.8 is again the 5-s horizon it is at
 # highway-env's 1-Hz decisions. At 5 Hz a sampled policy (p(change) ~ 0.1 per decision) starts its next change
 # ~2 s after the last ends, within min_change_interval, and PPO learns that changes cost (the larl-legal and
-# larl-commit trainings, issue 16). Budget: 16,000 decisions = 16,000 s of driving, twice the paper's 40,000
-# decisions × 0.2 s, at ~4 decisions/s here (five planner steps each).
+# larl-commit trainings, issue 16). Budget: the paper's driving time, 40,000 decisions × 0.2 s = 8,000 s, here
+# 8,000 decisions (five planner steps each: ~1.8 decisions/s beside another job, ~75 min).
 SLOW_DECISION_PERIOD = round(1.0 / CONTROL_STEP)  # control steps per decision (1 s)
-SLOW_DECISION_TIMESTEPS = 16_000  # decisions in training (larl.train --timesteps; make train-1hz-<protocol>)
+SLOW_DECISION_TIMESTEPS = round(40_000 * CONTROL_STEP)  # decisions in training (make train-1hz-<protocol>)
 
 
 # [choice] warm start (beyond the paper, ``larl.warm_start``): before PPO the actor-critic imitates a

@@ -1,0 +1,109 @@
+"""Lateral decisions at a lower rate than the planner: the training wrapper, the evaluation wrapper, and
+LA-RL 1 Hz trained and evaluated through them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT, SLOW_DECISION_PERIOD, PPOConfig
+from larl.deciders import check_decider_checkpoint, make_decider
+from larl.decision_period import DecisionPeriodEnv, PeriodicDecider
+from larl.env import LARLEnv, spaces
+from larl.evaluate import main as evaluate
+from larl.evaluate import read_track
+from larl.planner.reference import legal_actions
+from larl.train import main as train
+from larl.train import parse_args, read_progress
+
+SMALL = {"vehicles_count": 6, "duration": 2.8}  # 14 control steps: two whole decisions of five and one of four
+
+
+def _change(state) -> int:
+    """A lane change that stays on the road from ``state``."""
+    return ACTION_LEFT if legal_actions(state)[ACTION_LEFT] else ACTION_RIGHT
+
+
+def test_a_decision_is_period_control_steps_with_lane_keep_after_the_action():
+    plain = LARLEnv("lane-3-density-1.0", **SMALL)
+    wrapped = DecisionPeriodEnv(LARLEnv("lane-3-density-1.0", **SMALL), 5)
+    plain.reset(seed=4)
+    wrapped.reset(seed=4)
+    action = _change(plain.state)
+    for decision, steps in enumerate((5, 5, 4)):
+        total, sums = 0.0, {}
+        for step in range(steps):
+            observation, reward, terminated, truncated, info = plain.step(action if step == 0 else ACTION_KEEP)
+            total += reward
+            for name, value in info["rewards"].items():
+                sums[name] = sums.get(name, 0.0) + value
+        got = wrapped.step(action)
+        np.testing.assert_array_equal(got[0], observation)  # the state after the decision's last step
+        assert got[1] == pytest.approx(total) and got[2:4] == (terminated, truncated)
+        assert got[4]["rewards"] == pytest.approx(sums) and got[4]["time"] == pytest.approx(info["time"])
+        if decision == 0:
+            assert sums["exploration"] > 0 and got[4]["changing"]  # the change started, lane keep continues it
+        action = ACTION_KEEP
+    assert truncated and wrapped.env.state.time == pytest.approx(2.8)  # the last decision ended with the episode
+    plain.close()
+    wrapped.close()
+
+
+class Recorder:
+    """A decider that answers "right change" and records the episode keys it is asked about."""
+
+    name = "recorder"
+
+    def __init__(self) -> None:
+        self.asked: list[list] = []
+
+    def decide(self, observations, keys=None):
+        self.asked.append(list(keys))
+        return np.full(len(observations), ACTION_RIGHT)
+
+
+def test_a_periodic_decider_asks_each_episode_every_period_th_step():
+    inner = Recorder()
+    decider = PeriodicDecider(inner, 3)
+    observations = np.zeros((2, 4))
+    answers = [decider.decide(observations, ["a", "b"]).tolist() for _ in range(2)]
+    answers += [decider.decide(observations, ["b", "c"]).tolist() for _ in range(3)]  # "c" starts two steps later
+    assert answers == [[2, 2], [1, 1], [1, 2], [2, 1], [1, 1]]  # b: its steps 0 and 3; c: its step 0
+    assert inner.asked == [["a", "b"], ["c"], ["b"]]  # only the episodes due
+    with pytest.raises(ValueError, match="needs each row's episode key"):
+        decider.decide(observations)
+    with pytest.raises(ValueError, match="expected a whole number of control steps >= 1"):
+        PeriodicDecider(inner, 0)
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["--decision-period", "0"], "--decision-period must be >= 1"),
+    (["--algo", "dqn-mlp", "--decision-period", "5"], "--decision-period does not apply to dqn-mlp"),
+    (["--method", "larl-1hz", "--decision-period", "2"], "--decision-period 2 contradicts --method larl-1hz"),
+])
+def test_bad_decision_periods_are_one_error_line(argv, message, capsys):
+    with pytest.raises(SystemExit):
+        parse_args(argv)
+    assert message in capsys.readouterr().err
+
+
+def test_larl_1hz_trains_on_decisions_and_drives_with_them(tmp_path):
+    args = parse_args(["--method", "larl-1hz"])
+    assert (args.decision_period, args.gamma, args.legal_only, args.commit_changes, args.prompt) == \
+        (SLOW_DECISION_PERIOD, PPOConfig.gamma, True, True, "informed")
+    out = tmp_path / "run"
+    train(["--method", "larl-1hz", "--scenario", "lane-3-density-1.0", "--vehicles-count", "4", "--duration", "4",
+           "--timesteps", "8", "--n-steps", "8", "--n-epochs", "1", "--dtype", "float32", "--out", str(out)])
+    checkpoint = out / "checkpoints" / "last.pt"
+    assert read_progress(out)["rollout/ep_len_mean"].tolist() == [4.0]  # 4-s episodes of four 1-s decisions
+    decider = make_decider("larl-1hz", *spaces(), checkpoint)
+    assert isinstance(decider, PeriodicDecider) and decider.period == SLOW_DECISION_PERIOD
+    with pytest.raises(ValueError, match="was trained with gamma = 0.8; the larl-commit decider"):
+        check_decider_checkpoint("larl-commit", checkpoint)
+    evaluate(["--decider", "larl-1hz", "--checkpoint", str(checkpoint), "--scenario", "lane-3-density-1.0",
+              "--tracks", "1", "--duration", "2", "--out", str(tmp_path / "eval")])
+    (path,) = (tmp_path / "eval").glob("tracks/*/*.json.gz")
+    track = read_track(path)
+    actions = track["steps"]["action"]
+    assert len(actions) == 10 or track["metrics"]["collision"]
+    assert all(action == ACTION_KEEP for step, action in enumerate(actions) if step % SLOW_DECISION_PERIOD)
