@@ -61,6 +61,10 @@ MAX_EPISODES = 4096  # episodes a decider with memory remembers at once (the old
 
 
 class Decider(Protocol):
+    """Maps observations to lateral actions. One that decides at some steps only
+    (:class:`larl.decision_period.PeriodicDecider`) also sets ``last_decided``, the last call's rows (B,)
+    that were decisions."""
+
     name: str
 
     def decide(self, observations: np.ndarray, keys: Sequence[Hashable] | None = None) -> np.ndarray:

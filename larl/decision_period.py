@@ -60,7 +60,8 @@ class DecisionPeriodEnv(gym.Wrapper):
 
 class PeriodicDecider:
     """``inner`` deciding each episode at every ``period``-th call for it (counted per key), lane keep
-    otherwise; only the rows due are passed to ``inner``."""
+    otherwise; only the rows due are passed to ``inner``. ``last_decided``: the last call's rows that
+    were decisions (the evaluation's step logs and per-decision metrics use it)."""
 
     def __init__(self, inner, period: int) -> None:
         from larl.deciders import EpisodeMemory
@@ -68,12 +69,14 @@ class PeriodicDecider:
         self.inner, self.period = inner, check_period(period)
         self.name = inner.name
         self._calls = EpisodeMemory(lambda: [0])  # per episode key: control steps decided so far
+        self.last_decided: np.ndarray | None = None
 
     def decide(self, observations: np.ndarray, keys: Sequence[Hashable] | None = None) -> np.ndarray:
         if keys is None:
             raise ValueError("a decider with a decision period needs each row's episode key")
         counters = [self._calls[key] for key in keys]
         due = np.array([decides_at(counter[0], self.period) for counter in counters], dtype=bool)
+        self.last_decided = due
         for counter in counters:
             counter[0] += 1
         actions = np.full(len(observations), ACTION_KEEP)

@@ -207,11 +207,15 @@ class Driver:
             start = time.perf_counter()
             actions = self.decider.decide(np.stack([a["obs"] for a in active]),
                                           [(a["track"].scenario, a["track"].index) for a in active])
-            per_decision = (time.perf_counter() - start) / len(active)
+            elapsed = time.perf_counter() - start
+            decided = getattr(self.decider, "last_decided", None)  # a decider that skips steps says which rows
+            decided = np.ones(len(active), dtype=bool) if decided is None else decided
+            per_decision = elapsed / max(int(decided.sum()), 1)
             still = []
-            for a, action in zip(active, actions, strict=True):
+            for a, action, row_decided in zip(active, actions, decided, strict=True):
                 a["obs"], _, terminated, truncated, info = a["env"].step(int(action))
-                a["steps"].append(step_record(info, per_decision, a["env"].last_timing["solve"]))
+                a["steps"].append(step_record(info, per_decision if row_decided else 0.0,
+                                              a["env"].last_timing["solve"], row_decided))
                 if record:
                     a["states"].append(a["env"].state)
                     a["plans"].append(info["plan"])

@@ -27,10 +27,11 @@ Per-track metrics (:func:`track_metrics`), each defined once here and in the REA
   lane index) between consecutive steps; left lowers the index.
 - **reversed_changes**: lane changes that go back to the lane the previous one left, within
   ``REVERSAL_WINDOW`` of it (lateral oscillation).
-- **keep_share**: the share of decisions that are lane keep.
+- **keep_share**: the share of decisions that are lane keep (a decider with a decision period,
+  :mod:`larl.decision_period`, decides at some steps only: the others are not decisions).
 - **driving_time** [s]: simulated time until the track ended (its duration, or the collision).
 - **control_efficiency** [s]: mean wall time of the decider alone per decision (ADRD's "seconds
-  per command").
+  per command"), over the steps it decided at.
 """
 
 from __future__ import annotations
@@ -45,15 +46,16 @@ METRICS_VERSION = 2  # bump when the metrics change meaning: the report refuses 
 # (2: off-road fails a track; failure kinds; neighbours and collision geometry in the step logs)
 STEP_FIELDS = ("time", "x", "y", "speed", "vx", "heading", "lane", "target_lane", "action", "acceleration",
                "steering", "jerk", "leader_gap", "ttc", "slack_lon", "slack_lat", "solve_time", "decision_time",
-               "collision", "unsolvable", "offroad", "changing", "aborted_change", "planner_aborted",
+               "decided", "collision", "unsolvable", "offroad", "changing", "aborted_change", "planner_aborted",
                "min_other_speed", "neighbours", "collision_with", "plan")
 FLAG_FIELDS = ("collision", "unsolvable", "offroad", "changing", "aborted_change", "planner_aborted")
 
 
-def step_record(info: dict, decision_time: float, solve_time: float) -> dict:
-    """One step log from the env's ``info`` plus the decider's and the QP's wall times [s]."""
+def step_record(info: dict, decision_time: float, solve_time: float, decided: bool = True) -> dict:
+    """One step log from the env's ``info`` plus the decider's and the QP's wall times [s] and whether the
+    decider decided at this step."""
     record = {key: info[key] for key in STEP_FIELDS if key in info}
-    record.update(decision_time=float(decision_time), solve_time=float(solve_time))
+    record.update(decision_time=float(decision_time), solve_time=float(solve_time), decided=bool(decided))
     for key in ("leader_gap", "ttc"):  # JSON has no infinity: no leader / not closing is None
         record[key] = None if not math.isfinite(record[key]) else float(record[key])
     for key in FLAG_FIELDS:
@@ -116,6 +118,7 @@ def track_metrics(steps: list[dict], dt: float, duration_steps: int, start_x: fl
     accelerations = np.array([s["acceleration"] for s in steps])
     lanes = np.array([start_lane] + [s["lane"] for s in steps])
     lane_moves = np.diff(lanes)
+    decisions = [s for s in steps if s.get("decided", True)] or steps[:1]  # a run before the flag: every step
     return {
         "success": bool(success),
         "failure": failure,
@@ -135,9 +138,9 @@ def track_metrics(steps: list[dict], dt: float, duration_steps: int, start_x: fl
         "lane_changes_left": int(np.sum(lane_moves < 0)),
         "lane_changes_right": int(np.sum(lane_moves > 0)),
         "lane_changes": int(np.sum(lane_moves != 0)),
-        **lane_change_behaviour([s["lane"] for s in steps], [s["action"] for s in steps], dt, start_lane),
+        **lane_change_behaviour([s["lane"] for s in steps], [s["action"] for s in decisions], dt, start_lane),
         "driving_time": float(len(steps) * dt),
-        "control_efficiency": float(np.mean([s["decision_time"] for s in steps])),
+        "control_efficiency": float(np.mean([s["decision_time"] for s in decisions])),
     }
 
 

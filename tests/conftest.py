@@ -71,7 +71,7 @@ def step(k: int, **overrides) -> dict:
     record.update(time=DT * (k + 1), x=100.0 + 5.0 * (k + 1), y=4.0, speed=25.0, vx=25.0, lane=1, target_lane=1,
                   action=1, ttc=None, leader_gap=None, collision=False, unsolvable=False, offroad=False,
                   changing=False, aborted_change=False, planner_aborted=False, min_other_speed=20.0,
-                  neighbours={}, collision_with=None, plan=None, decision_time=0.01)
+                  neighbours={}, collision_with=None, plan=None, decision_time=0.01, decided=True)
     record.update(overrides)
     return record
 

@@ -107,3 +107,11 @@ def test_larl_1hz_trains_on_decisions_and_drives_with_them(tmp_path):
     actions = track["steps"]["action"]
     assert len(actions) == 10 or track["metrics"]["collision"]
     assert all(action == ACTION_KEEP for step, action in enumerate(actions) if step % SLOW_DECISION_PERIOD)
+    decided = track["steps"]["decided"]
+    assert decided == [step % SLOW_DECISION_PERIOD == 0 for step in range(len(actions))]
+    decisions = [action for action, was in zip(actions, decided, strict=True) if was]
+    assert track["metrics"]["keep_share"] == pytest.approx(decisions.count(ACTION_KEEP) / len(decisions))
+    times = track["steps"]["decision_time"]
+    assert all(t > 0 for t, was in zip(times, decided, strict=True) if was) and not any(
+        t for t, was in zip(times, decided, strict=True) if not was)
+    assert track["metrics"]["control_efficiency"] == pytest.approx(np.mean([t for t in times if t > 0]))
