@@ -128,7 +128,8 @@ train-simple-reward:
 		$(call resume,runs/challenging__larl-simple-reward__seed$(SEED))
 
 # the paper's RL baselines (DQN/PPO on meta-actions, highway-env's reference hyper-parameters and
-# reward), one model per protocol, 20,000 steps (the reference scripts' budget; about an hour here)
+# reward, one decision a second), one model per protocol, 20,000 decisions (the reference scripts' budget; about
+# an hour here)
 BASELINE_ALGOS = dqn-mlp dqn-cnn ppo-mlp ppo-attention
 BASELINE_STEPS ?= 20000
 train-baselines:

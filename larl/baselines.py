@@ -5,10 +5,11 @@ simulator-neutral state (:mod:`larl.observations`, :mod:`larl.sims.highway_raste
 ``BASELINES`` holds each one's algorithm, observation, SB3 policy and hyper-parameters, those of
 highway-env's reference scripts (``scripts/sb3_highway_dqn.py``, ``sb3_highway_dqn_cnn.py``,
 ``sb3_highway_ppo.py``); the paper gives none. They train on highway-env's own reward
-(``reward="simple"``), as those scripts do. :func:`observation_env` wraps a meta-action
-:class:`larl.env.LARLEnv` with the observation; :class:`BaselineDecider` drives a trained one
-(its observation built from the TrafficState encoding every decider gets, a frame stack per
-episode for the raster).
+(``reward="simple"``) and decide once a second (``Baseline.decision_period``: highway-env's default policy
+frequency; idle in the control steps between, :mod:`larl.decision_period`), as those scripts do.
+:class:`BaselineObservation` wraps a meta-action :class:`larl.env.LARLEnv` with the observation;
+:class:`BaselineDecider` drives a trained one (its observation built from the TrafficState encoding every
+decider gets, a frame stack per episode for the raster).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
+from larl.config import SLOW_DECISION_PERIOD
 from larl.deciders import EpisodeMemory
 from larl.ego_attention import EgoAttentionExtractor
 from larl.observations import KinematicsConfig, kinematics
@@ -33,6 +35,8 @@ class Baseline:
     policy: str  # the SB3 policy class name
     hyperparameters: dict = field(default_factory=dict)
     kinematics: KinematicsConfig = KinematicsConfig()  # the Kinematics observation's options
+    # control steps per decision: highway-env's policy_frequency of 1 Hz, the reference scripts' (idle between)
+    decision_period: int = SLOW_DECISION_PERIOD
 
 
 _DQN = {"learning_rate": 5e-4, "buffer_size": 15_000, "learning_starts": 200, "batch_size": 32, "gamma": 0.8,
@@ -142,6 +146,10 @@ class BaselineDecider:
         from larl.trainers import BaselineTrainer
 
         BaselineTrainer(method).check_observation(data, checkpoint)
+        trained = data["config"].get("args", {}).get("decision_period", 1)  # a run before the option: every step
+        if trained != self.spec.decision_period:
+            raise ValueError(f"{checkpoint} was trained deciding every {trained} control steps; {method} decides "
+                             f"every {self.spec.decision_period} (highway-env's policy frequency)")
         self.policy = build_policy(method, ObservationBuilder(self.spec.observation, self.spec.kinematics).space())
         self.policy.load_state_dict(data["trainable"])
         self.policy.set_training_mode(False)

@@ -399,6 +399,8 @@ LONG_HORIZON_GAMMA = round(PPOConfig.gamma ** CONTROL_STEP, 3)
 # ~2 s after the last ends, within min_change_interval, and PPO learns that changes cost (the larl-legal and
 # larl-commit trainings, issue 16). Budget: the paper's driving time, 40,000 decisions × 0.2 s = 8,000 s, here
 # 8,000 decisions (five planner steps each: ~1.8 decisions/s beside another job, ~75 min).
+# 1 s is also highway-env's default policy_frequency, at which its reference scripts' agents decide (the RL
+# baselines, larl.baselines).
 SLOW_DECISION_PERIOD = round(1.0 / CONTROL_STEP)  # control steps per decision (1 s)
 SLOW_DECISION_TIMESTEPS = round(40_000 * CONTROL_STEP)  # decisions in training (make train-1hz-<protocol>)
 

@@ -195,7 +195,8 @@ def _baseline(observation_space, action_space, checkpoint: Path | None, compile:
 
     if checkpoint is None:
         raise ValueError("an RL baseline needs a checkpoint")
-    return BaselineDecider(Path(checkpoint), observation_space, action_space)
+    decider = BaselineDecider(Path(checkpoint), observation_space, action_space)
+    return PeriodicDecider(decider, decider.spec.decision_period)
 
 
 def _llm_trainer(algo: str):

@@ -72,6 +72,8 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
         if name not in method.options and getattr(args, name) != getattr(defaults, name):
             parser.error(f"--{name.replace('_', '-')} does not apply to {args.algo}")
     args.reward = args.reward or method.reward
+    if method.decision_period is not None:  # the algorithm's own (the RL baselines': highway-env's 1 Hz), recorded
+        args.decision_period = method.decision_period
     for name, known in (("sim", SIMULATORS), ("reward", REWARDS), ("planner", PLANNER_VARIANTS),
                         ("prompt", PROMPT_VARIANTS)):
         if getattr(args, name) not in known:
@@ -264,8 +266,8 @@ def write_summary(out: Path, num_timesteps: int) -> Path:
 
     commands = (out / "command.txt").read_text().strip().splitlines() if (out / "command.txt").is_file() else []
     lines = [f"# Training run `{out.name}`", "",
-             f"- environment steps trained: **{num_timesteps}** (the paper trains 40,000)",
-             f"- PPO updates: {len(data)}",
+             f"- environment steps trained: **{num_timesteps}** (the paper trains LA-RL 40,000)",
+             f"- updates logged (progress.csv rows): {len(data)}",
              f"- last mean episode reward (SB3 `rollout/ep_rew_mean`): {value('rollout/ep_rew_mean')}",
              f"- last success rate over 20 training episodes: {value('rollout/success_rate')}",
              *warm_start_lines(out), "", *component_shares(last),

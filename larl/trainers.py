@@ -47,6 +47,8 @@ class Trainer:
     reward: str  # the default reward (config.REWARDS)
     options: tuple[str, ...] = ()  # the ALGORITHM_OPTIONS it honours
     save_every_update: bool = True
+    decision_period: int | None = None  # control steps per decision the algorithm is defined with (None: the
+    # --decision-period option's)
 
     def env(self, args: TrainArgs) -> gym.Env:
         raise NotImplementedError
@@ -128,11 +130,13 @@ class BaselineTrainer(Trainer):
 
         self.algo, self.spec = algo, baseline(algo)
         self.save_every_update = self.spec.algo != "dqn"
+        self.decision_period = self.spec.decision_period
 
     def env(self, args: TrainArgs) -> gym.Env:
         from larl.baselines import BaselineObservation
 
-        return Monitor(BaselineObservation(_mix(args, actions="meta"), self.spec))
+        decisions = DecisionPeriodEnv(_mix(args, actions="meta"), self.decision_period)
+        return Monitor(BaselineObservation(decisions, self.spec))
 
     def observation_dim(self) -> int:
         from larl.baselines import ObservationBuilder

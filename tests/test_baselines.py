@@ -9,11 +9,13 @@ import torch
 
 from larl.baselines import BASELINES, BaselineDecider, ObservationBuilder, build_policy
 from larl.checkpoint import load_checkpoint, save_checkpoint
+from larl.config import SLOW_DECISION_PERIOD
 from larl.env import LARLEnv, spaces
 from larl.evaluate import default_checkpoint
 from larl.evaluate import main as evaluate
 from larl.train import main as train
 
+ONE_HZ = {"decision_period": SLOW_DECISION_PERIOD}  # the baselines' (highway-env's policy frequency)
 SMOKE = ["--scenario", "lane-3-density-1.0,lane-4-density-2.0", "--vehicles-count", "5", "--duration", "4"]
 
 
@@ -23,6 +25,7 @@ def test_a_baseline_trains_checkpoints_resumes_and_drives_both_simulators(algo, 
     train(["--algo", algo, *SMOKE, "--timesteps", "256", "--out", str(out)])
     checkpoint = load_checkpoint(out / "checkpoints" / "last.pt")
     assert checkpoint["config"]["method"] == algo and checkpoint["config"]["args"]["reward"] == "simple"
+    assert checkpoint["config"]["args"]["decision_period"] == SLOW_DECISION_PERIOD  # highway-env's 1 Hz
     assert checkpoint["num_timesteps"] == 256
     train(["--resume", "--timesteps", "384", "--out", str(out)])
     assert load_checkpoint(out / "checkpoints" / "last.pt")["num_timesteps"] == 384
@@ -48,7 +51,7 @@ def test_the_cnn_baseline_decides_from_stacked_rasters_per_episode(tmp_path):
     space = ObservationBuilder("grayscale").space()
     policy = build_policy("dqn-cnn", space)
     path = save_checkpoint(tmp_path / "cnn.pt", trainable=policy.state_dict(), optimizer=None, num_timesteps=0,
-                           config={"args": {}, "method": "dqn-cnn"}, observation_dim=int(np.prod(space.shape)))
+                           config={"args": ONE_HZ, "method": "dqn-cnn"}, observation_dim=int(np.prod(space.shape)))
     env = LARLEnv("lane-3-density-1.0", actions="meta")
     decider = BaselineDecider(path, env.observation_space, env.action_space)
     obs, _ = env.reset(seed=0)
@@ -60,9 +63,13 @@ def test_the_cnn_baseline_decides_from_stacked_rasters_per_episode(tmp_path):
     with pytest.raises(ValueError, match="meta-action layer"):
         BaselineDecider(path, *spaces())
     other = save_checkpoint(tmp_path / "other.pt", trainable=policy.state_dict(), optimizer=None, num_timesteps=0,
-                            config={"args": {}, "method": "dqn-cnn"}, observation_dim=25)
+                            config={"args": ONE_HZ, "method": "dqn-cnn"}, observation_dim=25)
     with pytest.raises(ValueError, match="observations of size 25"):
         BaselineDecider(other, env.observation_space, env.action_space)
+    every_step = save_checkpoint(tmp_path / "5hz.pt", trainable=policy.state_dict(), optimizer=None, num_timesteps=0,
+                                 config={"args": {}, "method": "dqn-cnn"}, observation_dim=int(np.prod(space.shape)))
+    with pytest.raises(ValueError, match="trained deciding every 1 control steps; dqn-cnn decides every 5"):
+        BaselineDecider(every_step, env.observation_space, env.action_space)
     env.close()
     assert set(BASELINES) == {"dqn-mlp", "dqn-cnn", "ppo-mlp", "ppo-attention"}
     assert torch.is_tensor(policy.state_dict()["q_net.features_extractor.cnn.0.weight"])  # NatureCNN on the raster
