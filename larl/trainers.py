@@ -84,8 +84,7 @@ class LLMTrainer(Trainer):
     algo, reward, options = "ppo-llm", "larl", ALGORITHM_OPTIONS
 
     def env(self, args: TrainArgs) -> gym.Env:
-        env = _mix(args)
-        return Monitor(env if args.decision_period == 1 else DecisionPeriodEnv(env, args.decision_period))
+        return Monitor(DecisionPeriodEnv(_mix(args), args.decision_period))  # period 1: one control step a decision
 
     def policy_kwargs(self, args: TrainArgs) -> dict:
         return {"model": args.model or None, "trainable_layers": args.trainable_layers, "dtype": args.dtype,
