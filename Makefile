@@ -44,10 +44,16 @@ bench-eval:
 sumo-networks:  # rebuild sumo_scenarios/*.net.xml (committed; only needed after changing the road)
 	$(PY) sumo_scenarios/generate.py
 
+# THREADS=N: torch threads of each training or evaluation (empty: one per core). Two jobs side by side on two
+# cores need THREADS=1 each, or the compiled kernels' OpenMP threads spin on each other's core (once, here,
+# from the progress bars: a larl-1hz training at 0.47 instead of 2.1 decisions/s beside a SUMO evaluation at
+# 60-90 instead of 13 s per track)
+THREADS ?=
+threads = $(if $(THREADS),--threads $(THREADS),)
 # EVAL_TRACKS=N: only the first N tracks per scenario (empty: the full protocols, eval/protocols.json)
 EVAL_TRACKS ?=
 EVAL_WORKERS ?= 2
-EVAL = $(PY) -m larl.evaluate --workers $(EVAL_WORKERS) $(if $(EVAL_TRACKS),--tracks $(EVAL_TRACKS),)
+EVAL = $(PY) -m larl.evaluate --workers $(EVAL_WORKERS) $(if $(EVAL_TRACKS),--tracks $(EVAL_TRACKS),) $(threads)
 # LA-RL's protocol runs use the compiled frozen layers (int8 weights: 5.1x faster decisions here, bench-policy)
 EVAL_LARL = $(EVAL) --decider larl --compile
 RULE_DECIDERS = keep rule
@@ -99,7 +105,8 @@ report:
 SEED ?= 0
 TRAIN_FLAGS ?=
 STEPS ?= 40000
-TRAIN = $(PY) -m larl.train --sim highway --timesteps $(STEPS) --n-envs 1 --compile --seed $(SEED) $(TRAIN_FLAGS)
+TRAIN = $(PY) -m larl.train --sim highway --timesteps $(STEPS) --n-envs 1 --compile --seed $(SEED) $(threads) \
+	$(TRAIN_FLAGS)
 resume = $(if $(wildcard $(1)/checkpoints/last.pt),--resume,)
 train-three-lane train-challenging: train-%:
 	$(TRAIN) --scenario $* --out runs/$*__larl__seed$(SEED) $(call resume,runs/$*__larl__seed$(SEED))
@@ -134,7 +141,7 @@ BASELINE_ALGOS = dqn-mlp dqn-cnn ppo-mlp ppo-attention
 BASELINE_STEPS ?= 20000
 train-baselines:
 	for a in $(BASELINE_ALGOS); do for p in $(PROTOCOLS); do out=runs/$${p}__$${a}__seed$(SEED); \
-		$(PY) -m larl.train --algo $$a --sim highway --scenario $$p --timesteps $(BASELINE_STEPS) --seed $(SEED) \
+		$(PY) -m larl.train --algo $$a --sim highway --scenario $$p --timesteps $(BASELINE_STEPS) --seed $(SEED) $(threads) \
 		--out $$out $$( [ -f $$out/checkpoints/last.pt ] && echo --resume ) || exit 1; done; done
 
 # the paper's baselines on both protocols in both simulators: SO-DM and DRB-FSM (the planner without slack), the

@@ -41,6 +41,7 @@ from larl.paths import EVAL, RESULTS
 from larl.protocols import all_seeds, default_tracks, get_protocol, protocol_names, protocol_of
 from larl.sims import simulator_info
 from larl.taxonomy import classify
+from larl.threads import cores, use_threads
 from larl.variants import VariantError, load_variant
 
 RUNS = RESULTS / "runs"
@@ -250,9 +251,7 @@ _driver: Driver | None = None  # a worker process's driver, kept across its jobs
 
 
 def _worker_init(threads: int) -> None:
-    import torch
-
-    torch.set_num_threads(threads)
+    use_threads(threads)
 
 
 def _worker_job(args: tuple[RunSpec, list[Track], object]) -> int:
@@ -300,7 +299,8 @@ def _drive_on_ray(spec: RunSpec, jobs: list[list[Track]], record, ray_address: s
         ray.shutdown()  # a local instance stops; a cluster is only disconnected from
 
 
-def _drive_here(spec: RunSpec, jobs: list[list[Track]], record) -> None:
+def _drive_here(spec: RunSpec, jobs: list[list[Track]], record, threads: int) -> None:
+    use_threads(threads)
     driver = Driver(spec)
     try:
         for job in jobs:
@@ -309,14 +309,15 @@ def _drive_here(spec: RunSpec, jobs: list[list[Track]], record) -> None:
         driver.close()
 
 
-def _drive_in_processes(spec: RunSpec, jobs: list[list[Track]], record, workers: int) -> None:
-    """``workers`` spawned processes, the cores shared among them; results come back as each track ends."""
+def _drive_in_processes(spec: RunSpec, jobs: list[list[Track]], record, workers: int, threads: int) -> None:
+    """``workers`` spawned processes, ``threads`` (0: the cores) shared among them; results come back as each
+    track ends."""
     import multiprocessing
 
     context = multiprocessing.get_context("spawn")
     expected = sum(len(job) for job in jobs)
     with context.Manager() as manager, context.Pool(workers, _worker_init,
-                                                      (max(1, (os.cpu_count() or 1) // workers),)) as pool:
+                                                      (max(1, (threads or cores()) // workers),)) as pool:
         queue = manager.Queue()
         pending = pool.map_async(_worker_job, [(spec, job, queue) for job in jobs], chunksize=1)
         done = 0
@@ -333,8 +334,9 @@ def _drive_in_processes(spec: RunSpec, jobs: list[list[Track]], record, workers:
 
 
 def run(spec: RunSpec, tracks: list[Track], out: Path, workers: int, batch: int, backend: str = "local",
-        ray_address: str | None = None) -> None:
-    """Drive the tracks not yet in ``out`` and write each as it finishes, with a progress bar."""
+        ray_address: str | None = None, threads: int = 0) -> None:
+    """Drive the tracks not yet in ``out`` and write each as it finishes, with a progress bar; ``threads``
+    torch threads in all (0: one per core), shared by the workers (not set for Ray's tasks: Ray's own)."""
     todo = [t for t in tracks if read_track(track_file(out, t.scenario, t.index)) is None]
     print(f"{len(tracks)} tracks, {len(tracks) - len(todo)} already in {out}, running {len(todo)}")
     if not todo:
@@ -353,9 +355,9 @@ def run(spec: RunSpec, tracks: list[Track], out: Path, workers: int, batch: int,
     if backend == "ray":
         _drive_on_ray(spec, jobs, record, ray_address)
     elif workers == 1:
-        _drive_here(spec, jobs, record)
+        _drive_here(spec, jobs, record, threads)
     else:
-        _drive_in_processes(spec, jobs, record, workers)
+        _drive_in_processes(spec, jobs, record, workers, threads)
     bar.close()
 
 
@@ -426,6 +428,8 @@ def parse_args(argv: list[str] | None):
                         help="planner variant: slack, less-slack, hard (default: the decider's, slack for most)")
     parser.add_argument("--duration", type=float, default=None, help="override the track duration [s]")
     parser.add_argument("--workers", type=int, default=1, help="parallel worker processes")
+    parser.add_argument("--threads", type=int, default=0,
+                        help="torch threads in all, shared by the workers, at least one each (default 0: one per core)")
     parser.add_argument("--batch", type=int, default=4, help="tracks a worker drives together (highway-env)")
     parser.add_argument("--backend", default="local", choices=("local", "ray"))
     parser.add_argument("--ray-address", default=None, help="an existing Ray cluster (default: start a local one)")
@@ -449,6 +453,8 @@ def parse_args(argv: list[str] | None):
     for name, value in (("--tracks", args.tracks), ("--workers", args.workers), ("--batch", args.batch)):
         if value is not None and value < 1:
             parser.error(f"{name} must be >= 1, got {value}")
+    if args.threads < 0:
+        parser.error(f"--threads must be >= 0 (0: one per core), got {args.threads}")
     if args.duration is not None and not args.duration > 0:
         parser.error(f"--duration must be positive, got {args.duration}")
     info = decider_info(args.decider)
@@ -528,7 +534,7 @@ def main(argv: list[str] | None = None):
     config = run_config(spec, checkpoint)
     out = args.out or default_out(spec, args.protocol, args.scenario)
     prepare_out(out, config)
-    run(spec, tracks, out, args.workers, args.batch, args.backend, args.ray_address)
+    run(spec, tracks, out, args.workers, args.batch, args.backend, args.ray_address, args.threads)
     _, finished = read_run(out)
     wanted = {(t.scenario, t.index) for t in tracks}
     summary = summarise([t for t in finished if (t["scenario"], t["index"]) in wanted])

@@ -34,6 +34,7 @@ from larl.deciders import decider_info, trained_differently
 from larl.prompt import PROMPT_VARIANTS
 from larl.scenario_mix import parse_scenarios
 from larl.tables import markdown_table
+from larl.threads import use_threads
 from larl.train_args import TrainArgs
 from larl.trainers import ALGORITHM_OPTIONS, Trainer, trainer, training_algorithms
 from larl.variants import load_variant
@@ -57,7 +58,7 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
     for name in ("timesteps", "n_envs", "n_steps", "n_epochs", "trainable_layers", "decision_period"):
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
-    for name in ("vehicles_count", "duration", "ent_coef"):
+    for name in ("vehicles_count", "duration", "ent_coef", "threads"):
         if getattr(args, name) < 0:
             parser.error(f"--{name.replace('_', '-')} must be >= 0, got {getattr(args, name)}")
     if not 0 < args.gamma <= 1:
@@ -312,8 +313,8 @@ def resolve_run(args: TrainArgs) -> tuple[TrainArgs, Path, dict | None]:
         out = Path(args.out)
         checkpoint = load_checkpoint(out / CHECKPOINT)
         saved = TrainArgs(**checkpoint["config"]["args"])
-        return (dataclasses.replace(saved, timesteps=args.timesteps, resume=True, out=str(out), compile=args.compile),
-                out, checkpoint)
+        return (dataclasses.replace(saved, timesteps=args.timesteps, resume=True, out=str(out), compile=args.compile,
+                                    threads=args.threads), out, checkpoint)
     name = args.scenario.replace(",", "+")
     method = args.method or training_algorithms()[args.algo]
     out = Path(args.out or f"runs/{name}__{method}__{args.seed}__{time.strftime('%Y%m%d-%H%M%S')}")
@@ -324,6 +325,7 @@ def resolve_run(args: TrainArgs) -> tuple[TrainArgs, Path, dict | None]:
 
 def train(args: TrainArgs) -> Path:
     args, out, checkpoint = resolve_run(args)
+    use_threads(args.threads)
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "command.txt", "a") as f:
         f.write("python -m larl.train " + " ".join(shlex.quote(a) for a in sys.argv[1:]) + "\n")

@@ -57,3 +57,5 @@ class TrainArgs:
     resume: bool = field(default=False, metadata={"help": "continue the run in --out from its last checkpoint"})
     compile: bool = field(default=False, metadata={"help": "compile the frozen layers (TorchInductor: minutes of "
                                                            "compilation, then faster decisions)"})
+    threads: int = field(default=0, metadata={"help": "torch threads of this process (0: one per core); like "
+                                                       "--compile, how to run, not what is trained"})

@@ -59,7 +59,7 @@ def test_a_killed_run_resumes_to_the_same_table(tmp_path, sim):
 
 def test_bad_input_is_a_clear_error_and_overwrites_nothing(tmp_path, capsys):
     for bad in (["--decider", "dilu"], ["--protocol", "five-lane"], ["--tracks", "0"], ["--duration", "-1"],
-                ["--decider", "keep", "--compile"]):
+                ["--decider", "keep", "--compile"], ["--threads", "-1"]):
         with pytest.raises(SystemExit):
             main([*bad, "--out", str(tmp_path / "x")])
     for bad, message in ((["--decider", "keep", "--scenario", "lane-7-density-1.0"], "unknown scenario 'lane-7"),

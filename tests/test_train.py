@@ -82,6 +82,7 @@ def test_training_runs_on_sumo_with_parallel_processes(tmp_path):
     (["--scenario", "three-lane,three-lane"], "unknown scenario 'three-lane'"),
     (["--sim", "carla"], "unknown --sim 'carla'"),
     (["--vehicles-count", "-1"], "--vehicles-count must be >= 0"),
+    (["--threads", "-1"], "--threads must be >= 0"),
     (["--variant", str(VARIANTS / "imperfect-drivers.toml")], "the highway simulator cannot express them"),
     (["--variant", "no-such-variant.toml"], "no traffic-variant file at no-such-variant.toml"),
     (["--algo", "dqn-mlp", "--compile"], "--compile does not apply to dqn-mlp"),
