@@ -336,7 +336,8 @@ def _drive_in_processes(spec: RunSpec, jobs: list[list[Track]], record, workers:
 def run(spec: RunSpec, tracks: list[Track], out: Path, workers: int, batch: int, backend: str = "local",
         ray_address: str | None = None, threads: int = 0) -> None:
     """Drive the tracks not yet in ``out`` and write each as it finishes, with a progress bar; ``threads``
-    torch threads in all (0: one per core), shared by the workers (not set for Ray's tasks: Ray's own)."""
+    torch threads in all, shared by the workers (0: here torch's setting as it is, several workers the cores;
+    not set for Ray's tasks: Ray's own)."""
     todo = [t for t in tracks if read_track(track_file(out, t.scenario, t.index)) is None]
     print(f"{len(tracks)} tracks, {len(tracks) - len(todo)} already in {out}, running {len(todo)}")
     if not todo:
@@ -429,7 +430,8 @@ def parse_args(argv: list[str] | None):
     parser.add_argument("--duration", type=float, default=None, help="override the track duration [s]")
     parser.add_argument("--workers", type=int, default=1, help="parallel worker processes")
     parser.add_argument("--threads", type=int, default=0,
-                        help="torch threads in all, shared by the workers, at least one each (default 0: one per core)")
+                        help="torch threads in all, shared by the workers, at least one each (default 0: torch's "
+                             "default, one per core unless OMP_NUM_THREADS says otherwise)")
     parser.add_argument("--batch", type=int, default=4, help="tracks a worker drives together (highway-env)")
     parser.add_argument("--backend", default="local", choices=("local", "ray"))
     parser.add_argument("--ray-address", default=None, help="an existing Ray cluster (default: start a local one)")
@@ -454,7 +456,7 @@ def parse_args(argv: list[str] | None):
         if value is not None and value < 1:
             parser.error(f"{name} must be >= 1, got {value}")
     if args.threads < 0:
-        parser.error(f"--threads must be >= 0 (0: one per core), got {args.threads}")
+        parser.error(f"--threads must be >= 0 (0: torch's default), got {args.threads}")
     if args.duration is not None and not args.duration > 0:
         parser.error(f"--duration must be positive, got {args.duration}")
     info = decider_info(args.decider)

@@ -57,5 +57,6 @@ class TrainArgs:
     resume: bool = field(default=False, metadata={"help": "continue the run in --out from its last checkpoint"})
     compile: bool = field(default=False, metadata={"help": "compile the frozen layers (TorchInductor: minutes of "
                                                            "compilation, then faster decisions)"})
-    threads: int = field(default=0, metadata={"help": "torch threads of this process (0: one per core); like "
+    threads: int = field(default=0, metadata={"help": "torch threads of this process (0: torch's default, one "
+                                                       "per core unless OMP_NUM_THREADS says otherwise); like "
                                                        "--compile, how to run, not what is trained"})
