@@ -5,8 +5,9 @@ simulator-neutral state (:mod:`larl.observations`, :mod:`larl.sims.highway_raste
 ``BASELINES`` holds each one's algorithm, observation, SB3 policy and hyper-parameters, those of
 highway-env's reference scripts (``scripts/sb3_highway_dqn.py``, ``sb3_highway_dqn_cnn.py``,
 ``sb3_highway_ppo.py``); the paper gives none. They train on highway-env's own reward
-(``reward="simple"``) and decide once a second (``Baseline.decision_period``: highway-env's default policy
-frequency; idle in the control steps between, :mod:`larl.decision_period`), as those scripts do.
+(``reward="simple"``), computed once per decision on the state it led to (``decision_reward="last"``, as
+highway-env's ``AbstractEnv.step``), and decide once a second (``Baseline.decision_period``: highway-env's
+default policy frequency; idle in the control steps between, :mod:`larl.decision_period`), as those scripts do.
 :class:`BaselineObservation` wraps a meta-action :class:`larl.env.LARLEnv` with the observation;
 :class:`BaselineDecider` drives a trained one (its observation built from the TrafficState encoding every
 decider gets, a frame stack per episode for the raster).

@@ -403,6 +403,10 @@ LONG_HORIZON_GAMMA = round(PPOConfig.gamma ** CONTROL_STEP, 3)
 # baselines, larl.baselines).
 SLOW_DECISION_PERIOD = round(1.0 / CONTROL_STEP)  # control steps per decision (1 s)
 SLOW_DECISION_TIMESTEPS = round(40_000 * CONTROL_STEP)  # decisions in training (make train-1hz-<protocol>)
+# A decision's reward over its control steps (larl.decision_period.DecisionPeriodEnv): "sum", LA-RL's (the paper's
+# reward is defined per 0.2-s step, so a 1-s decision earns its five steps'), or "last", the reward of the state
+# the decision led to, as highway-env's AbstractEnv.step computes it once per decision (the RL baselines').
+DECISION_REWARDS = ("sum", "last")
 
 
 # [choice] warm start (beyond the paper, ``larl.warm_start``): before PPO the actor-critic imitates a

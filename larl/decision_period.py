@@ -6,7 +6,9 @@ so one decision starts a change that the planner then carries out over the next 
 planner still runs at every control step. k = 1 is the paper's (every step a decision).
 
 - training: :class:`DecisionPeriodEnv` wraps an env so that one ``step`` is one decision: k control steps,
-  their rewards summed (and each reward component, ``info["rewards"]``), ending early when the episode does;
+  ending early when the episode does, their rewards (and each reward component, ``info["rewards"]``) summed or,
+  as highway-env computes its reward once per decision on the state the decision led to, the last step's
+  (``DECISION_REWARDS``);
 - evaluation: :class:`PeriodicDecider` wraps a decider so that each episode (its key) is decided at every
   k-th call and kept in its lane otherwise, while the evaluation still records every control step.
 
@@ -20,7 +22,7 @@ from collections.abc import Hashable, Sequence
 import gymnasium as gym
 import numpy as np
 
-from larl.config import ACTION_KEEP
+from larl.config import ACTION_KEEP, DECISION_REWARDS
 
 
 def decides_at(step: int, period: int) -> bool:
@@ -37,18 +39,22 @@ def check_period(period: int) -> int:
 
 class DecisionPeriodEnv(gym.Wrapper):
     """One ``step`` = one decision: the action, then lane keep, for ``period`` control steps (fewer when
-    the episode ends). Reward: the steps' sum; ``info``: the last step's, with ``rewards`` summed per
-    component and ``unsolvable`` true when any step's QP was."""
+    the episode ends). Reward, and ``info["rewards"]`` per component: the steps' sum (``reward="sum"``) or
+    the last step's (``"last"``); ``info``: the last step's, ``unsolvable`` true when any step's QP was."""
 
-    def __init__(self, env: gym.Env, period: int) -> None:
+    def __init__(self, env: gym.Env, period: int, reward: str = "sum") -> None:
         super().__init__(env)
-        self.period = check_period(period)
+        if reward not in DECISION_REWARDS:
+            raise ValueError(f"unknown decision reward {reward!r}; known: {', '.join(DECISION_REWARDS)}")
+        self.period, self.summed = check_period(period), reward == "sum"
 
     def step(self, action):
         total, sums, unsolvable = 0.0, {}, False
         for step in range(self.period):
             observation, reward, terminated, truncated, info = self.env.step(action if decides_at(step, self.period)
                                                                              else ACTION_KEEP)
+            if not self.summed:
+                total, sums = 0.0, {}
             total += reward
             for name, value in info.get("rewards", {}).items():
                 sums[name] = sums.get(name, 0.0) + float(value)

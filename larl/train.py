@@ -29,7 +29,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 from tqdm import tqdm
 
 from larl.checkpoint import load_checkpoint, save_checkpoint
-from larl.config import PLANNER_VARIANTS, REWARDS, SIMULATORS
+from larl.config import DECISION_REWARDS, PLANNER_VARIANTS, REWARDS, SIMULATORS
 from larl.deciders import decider_info, trained_differently
 from larl.prompt import PROMPT_VARIANTS
 from larl.scenario_mix import parse_scenarios
@@ -73,12 +73,13 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
         if name not in method.options and getattr(args, name) != getattr(defaults, name):
             parser.error(f"--{name.replace('_', '-')} does not apply to {args.algo}")
     args.reward = args.reward or method.reward
+    args.decision_reward = args.decision_reward or method.decision_reward
     if method.decision_period is not None:  # the algorithm's own (the RL baselines': highway-env's 1 Hz), recorded
         args.decision_period = method.decision_period
     for name, known in (("sim", SIMULATORS), ("reward", REWARDS), ("planner", PLANNER_VARIANTS),
-                        ("prompt", PROMPT_VARIANTS)):
+                        ("prompt", PROMPT_VARIANTS), ("decision_reward", DECISION_REWARDS)):
         if getattr(args, name) not in known:
-            parser.error(f"unknown --{name} {getattr(args, name)!r}; known: {', '.join(known)}")
+            parser.error(f"unknown --{name.replace('_', '-')} {getattr(args, name)!r}; known: {', '.join(known)}")
     if args.commit_changes and not args.legal_only:
         parser.error("--commit-changes masks the abort of a change: it needs --legal-only")
     if args.warm_start:
@@ -312,7 +313,8 @@ def resolve_run(args: TrainArgs) -> tuple[TrainArgs, Path, dict | None]:
     if args.resume:
         out = Path(args.out)
         checkpoint = load_checkpoint(out / CHECKPOINT)
-        saved = TrainArgs(**checkpoint["config"]["args"])
+        # a run from before --decision-reward summed its decisions' control steps
+        saved = TrainArgs(**{"decision_reward": "sum", **checkpoint["config"]["args"]})
         return (dataclasses.replace(saved, timesteps=args.timesteps, resume=True, out=str(out), compile=args.compile,
                                     threads=args.threads), out, checkpoint)
     name = args.scenario.replace(",", "+")

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from larl.config import PLANNER_VARIANTS, REWARDS, SIMULATORS, PPOConfig
+from larl.config import DECISION_REWARDS, PLANNER_VARIANTS, REWARDS, SIMULATORS, PPOConfig
 from larl.prompt import PROMPT_VARIANTS
 
 
@@ -51,6 +51,10 @@ class TrainArgs:
     decision_period: int = field(default=1, metadata={
         "help": "control steps (0.2 s each) per lateral decision, lane keep in between (larl.decision_period; "
                 "paper: 1, a decision at every step)"})
+    decision_reward: str = field(default="", metadata={
+        "help": f"a decision's reward over its control steps: {' or '.join(DECISION_REWARDS)} (last: the last "
+                "step's, as highway-env computes it; larl.decision_period); default: the algorithm's: sum for "
+                "ppo-llm, last for the baselines"})
     warm_start: str = field(default="", metadata={
         "help": "a planner-only decider (e.g. rule) that the policy imitates before PPO (larl.warm_start); "
                 "default: none (the paper's)"})

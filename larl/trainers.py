@@ -49,6 +49,7 @@ class Trainer:
     save_every_update: bool = True
     decision_period: int | None = None  # control steps per decision the algorithm is defined with (None: the
     # --decision-period option's)
+    decision_reward: str = "sum"  # the default --decision-reward (config.DECISION_REWARDS)
 
     def env(self, args: TrainArgs) -> gym.Env:
         raise NotImplementedError
@@ -84,7 +85,8 @@ class LLMTrainer(Trainer):
     algo, reward, options = "ppo-llm", "larl", ALGORITHM_OPTIONS
 
     def env(self, args: TrainArgs) -> gym.Env:
-        return Monitor(DecisionPeriodEnv(_mix(args), args.decision_period))  # period 1: one control step a decision
+        # period 1: one control step a decision
+        return Monitor(DecisionPeriodEnv(_mix(args), args.decision_period, args.decision_reward))
 
     def policy_kwargs(self, args: TrainArgs) -> dict:
         return {"model": args.model or None, "trainable_layers": args.trainable_layers, "dtype": args.dtype,
@@ -122,7 +124,8 @@ class LLMTrainer(Trainer):
 
 
 class BaselineTrainer(Trainer):
-    reward = "simple"  # highway-env's reward, as its reference scripts train on
+    # highway-env's reward, as its reference scripts train on, computed once per decision on the state it led to
+    reward, decision_reward = "simple", "last"
 
     def __init__(self, algo: str) -> None:
         from larl.baselines import baseline
@@ -134,7 +137,7 @@ class BaselineTrainer(Trainer):
     def env(self, args: TrainArgs) -> gym.Env:
         from larl.baselines import BaselineObservation
 
-        decisions = DecisionPeriodEnv(_mix(args, actions="meta"), self.decision_period)
+        decisions = DecisionPeriodEnv(_mix(args, actions="meta"), args.decision_period, args.decision_reward)
         return Monitor(BaselineObservation(decisions, self.spec))
 
     def observation_dim(self) -> int:

@@ -26,9 +26,15 @@ def test_a_baseline_trains_checkpoints_resumes_and_drives_both_simulators(algo, 
     checkpoint = load_checkpoint(out / "checkpoints" / "last.pt")
     assert checkpoint["config"]["method"] == algo and checkpoint["config"]["args"]["reward"] == "simple"
     assert checkpoint["config"]["args"]["decision_period"] == SLOW_DECISION_PERIOD  # highway-env's 1 Hz
+    assert checkpoint["config"]["args"]["decision_reward"] == "last"  # rewarded once per decision, as highway-env
     assert checkpoint["num_timesteps"] == 256
+    del checkpoint["config"]["args"]["decision_reward"]  # as a run from before the option saved it
+    save_checkpoint(out / "checkpoints" / "last.pt", **{key: value for key, value in checkpoint.items()
+                                                        if key != "format"})
     train(["--resume", "--timesteps", "384", "--out", str(out)])
-    assert load_checkpoint(out / "checkpoints" / "last.pt")["num_timesteps"] == 384
+    resumed = load_checkpoint(out / "checkpoints" / "last.pt")
+    # it resumes with the rewards it was trained on: then, each decision's control steps summed
+    assert resumed["num_timesteps"] == 384 and resumed["config"]["args"]["decision_reward"] == "sum"
     for sim in ("highway", "sumo"):
         summary = evaluate(["--sim", sim, "--decider", algo, "--checkpoint", str(out / "checkpoints" / "last.pt"),
                             "--scenario", "lane-3-density-1.0", "--tracks", "2", "--duration", "3",

@@ -26,9 +26,10 @@ def _change(state) -> int:
 
 def test_a_decision_is_period_control_steps_with_lane_keep_after_the_action():
     plain = LARLEnv("lane-3-density-1.0", **SMALL)
-    wrapped = DecisionPeriodEnv(LARLEnv("lane-3-density-1.0", **SMALL), 5)
-    plain.reset(seed=4)
-    wrapped.reset(seed=4)
+    summed = DecisionPeriodEnv(LARLEnv("lane-3-density-1.0", **SMALL), 5)
+    last = DecisionPeriodEnv(LARLEnv("lane-3-density-1.0", **SMALL), 5, reward="last")
+    for env in (plain, summed, last):
+        env.reset(seed=4)
     action = _change(plain.state)
     for decision, steps in enumerate((5, 5, 4)):
         total, sums = 0.0, {}
@@ -37,16 +38,22 @@ def test_a_decision_is_period_control_steps_with_lane_keep_after_the_action():
             total += reward
             for name, value in info["rewards"].items():
                 sums[name] = sums.get(name, 0.0) + value
-        got = wrapped.step(action)
+        got, got_last = summed.step(action), last.step(action)
         np.testing.assert_array_equal(got[0], observation)  # the state after the decision's last step
         assert got[1] == pytest.approx(total) and got[2:4] == (terminated, truncated)
         assert got[4]["rewards"] == pytest.approx(sums) and got[4]["time"] == pytest.approx(info["time"])
+        np.testing.assert_array_equal(got_last[0], observation)
+        # highway-env's: the reward of the state the decision led to, once
+        assert got_last[1] == pytest.approx(reward) and got_last[4]["rewards"] == pytest.approx(info["rewards"])
         if decision == 0:
             assert sums["exploration"] > 0 and got[4]["changing"]  # the change started, lane keep continues it
+            assert got_last[1] != pytest.approx(got[1])
         action = ACTION_KEEP
-    assert truncated and wrapped.env.state.time == pytest.approx(2.8)  # the last decision ended with the episode
-    plain.close()
-    wrapped.close()
+    assert truncated and summed.env.state.time == pytest.approx(2.8)  # the last decision ended with the episode
+    with pytest.raises(ValueError, match="unknown decision reward 'mean'; known: sum, last"):
+        DecisionPeriodEnv(plain, 5, reward="mean")
+    for env in (plain, summed, last):
+        env.close()
 
 
 class Recorder:
@@ -85,6 +92,15 @@ def test_bad_decision_periods_are_one_error_line(argv, message, capsys):
     with pytest.raises(SystemExit):
         parse_args(argv)
     assert message in capsys.readouterr().err
+
+
+def test_the_decision_reward_is_each_algorithm_s_unless_asked(capsys):
+    assert parse_args([]).decision_reward == "sum"
+    assert parse_args(["--algo", "dqn-mlp"]).decision_reward == "last"  # highway-env's, as its scripts train on
+    assert parse_args(["--algo", "dqn-mlp", "--decision-reward", "sum"]).decision_reward == "sum"
+    with pytest.raises(SystemExit):
+        parse_args(["--decision-reward", "mean"])
+    assert "unknown --decision-reward 'mean'; known: sum, last" in capsys.readouterr().err
 
 
 def test_larl_1hz_trains_on_decisions_and_drives_with_them(tmp_path):
