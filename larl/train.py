@@ -250,12 +250,21 @@ def plot_training_curve(out: Path) -> Path | None:
         ax_s.plot(steps, 100 * data["rollout/success_rate"], marker=".", color="tab:green")
     ax_s.set_ylabel("success rate [%]\n(last 20 episodes)")
     ax_s.set_xlabel("environment steps")
-    fig.suptitle(f"LA-RL training: {out.name}")
+    fig.suptitle(f"training: {out.name}")
     fig.tight_layout()
     path = out / "training_curve.png"
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def budget(out: Path, num_timesteps: int) -> str:
+    """The training budget in words: control steps (0.2 s each), or decisions of several of them."""
+    args = out / "args.json"
+    period = json.loads(args.read_text()).get("decision_period", 1) if args.is_file() else 1
+    if period == 1:
+        return f"**{num_timesteps}** control steps"
+    return f"**{num_timesteps}** decisions of {period} control steps ({num_timesteps * period} control steps)"
 
 
 def write_summary(out: Path, num_timesteps: int) -> Path:
@@ -268,7 +277,7 @@ def write_summary(out: Path, num_timesteps: int) -> Path:
 
     commands = (out / "command.txt").read_text().strip().splitlines() if (out / "command.txt").is_file() else []
     lines = [f"# Training run `{out.name}`", "",
-             f"- environment steps trained: **{num_timesteps}** (the paper trains LA-RL 40,000)",
+             f"- environment steps trained: {budget(out, num_timesteps)} (the paper trains LA-RL 40,000 control steps)",
              f"- updates logged (progress.csv rows): {len(data)}",
              f"- last mean episode reward (SB3 `rollout/ep_rew_mean`): {value('rollout/ep_rew_mean')}",
              f"- last success rate over 20 training episodes: {value('rollout/success_rate')}",

@@ -112,6 +112,7 @@ def test_larl_1hz_trains_on_decisions_and_drives_with_them(tmp_path):
            "--timesteps", "8", "--n-steps", "8", "--n-epochs", "1", "--dtype", "float32", "--out", str(out)])
     checkpoint = out / "checkpoints" / "last.pt"
     assert read_progress(out)["rollout/ep_len_mean"].tolist() == [4.0]  # 4-s episodes of four 1-s decisions
+    assert "**8** decisions of 5 control steps (40 control steps)" in (out / "summary.md").read_text()
     decider = make_decider("larl-1hz", *spaces(), checkpoint)
     assert isinstance(decider, PeriodicDecider) and decider.period == SLOW_DECISION_PERIOD
     with pytest.raises(ValueError, match="was trained with gamma = 0.8; the larl-commit decider"):

@@ -50,7 +50,8 @@ def test_ppo_run_checkpoints_resumes_and_changes_the_trainable_weights(tmp_path,
     # 20-step episodes: every update logs each reward component's sum per episode, and the summary its share
     assert {f"rewards/{name}" for name in LARL_COMPONENTS} <= set(progress)
     assert progress["rewards/speed"].notna().all()
-    assert "| speed |" in (out / "summary.md").read_text()
+    summary = (out / "summary.md").read_text()
+    assert "| speed |" in summary and "**128** control steps" in summary
     capsys.readouterr()
     main(["--resume", "--timesteps", "128", "--out", str(out)])  # a finished run: nothing trains, nothing changes
     assert "has trained 128 of 128 steps: nothing left to train" in capsys.readouterr().out
