@@ -6,10 +6,10 @@ LARL.catalogue = [
 "scenario": "lane-3-density-1.0",
 "index": 0,
 "seed": 100000,
-"success": false,
-"failure_class": "ego rear-ends its leader",
-"failure_step": 62,
-"failure_time": 12.6,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
 "plan": true,
 "file": "data/tracks/highway-DQN_MLP_-lane-3-density-1.0-000.js"
 },
@@ -21,25 +21,11 @@ LARL.catalogue = [
 "index": 1,
 "seed": 100001,
 "success": false,
-"failure_class": "side-swipe during an ego change",
-"failure_step": 81,
-"failure_time": 16.4,
+"failure_class": "ego rear-ends its leader",
+"failure_step": 29,
+"failure_time": 6.0,
 "plan": true,
 "file": "data/tracks/highway-DQN_MLP_-lane-3-density-1.0-001.js"
-},
-{
-"key": "highway-DQN_MLP_-lane-3-density-1.0-002",
-"sim": "highway",
-"method": "DQN (MLP)",
-"scenario": "lane-3-density-1.0",
-"index": 2,
-"seed": 100002,
-"success": false,
-"failure_class": "ego rear-ends its leader",
-"failure_step": 121,
-"failure_time": 24.4,
-"plan": true,
-"file": "data/tracks/highway-DQN_MLP_-lane-3-density-1.0-002.js"
 },
 {
 "key": "highway-DQN_MLP_-lane-3-density-1.0-007",
@@ -50,8 +36,8 @@ LARL.catalogue = [
 "seed": 100007,
 "success": false,
 "failure_class": "ego rear-ends its leader",
-"failure_step": 71,
-"failure_time": 14.4,
+"failure_step": 53,
+"failure_time": 10.8,
 "plan": true,
 "file": "data/tracks/highway-DQN_MLP_-lane-3-density-1.0-007.js"
 },
@@ -62,12 +48,26 @@ LARL.catalogue = [
 "scenario": "lane-3-density-1.0",
 "index": 8,
 "seed": 100008,
-"success": false,
-"failure_class": "ego rear-ends its leader",
-"failure_step": 42,
-"failure_time": 8.6,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
 "plan": true,
 "file": "data/tracks/highway-DQN_MLP_-lane-3-density-1.0-008.js"
+},
+{
+"key": "highway-DQN_MLP_-lane-3-density-1.0-009",
+"sim": "highway",
+"method": "DQN (MLP)",
+"scenario": "lane-3-density-1.0",
+"index": 9,
+"seed": 100009,
+"success": false,
+"failure_class": "side-swipe during an ego change",
+"failure_step": 86,
+"failure_time": 17.4,
+"plan": true,
+"file": "data/tracks/highway-DQN_MLP_-lane-3-density-1.0-009.js"
 },
 {
 "key": "highway-DQN_MLP_-lane-3-density-2.0-000",
@@ -78,8 +78,8 @@ LARL.catalogue = [
 "seed": 100000,
 "success": false,
 "failure_class": "ego rear-ends its leader",
-"failure_step": 33,
-"failure_time": 6.8,
+"failure_step": 37,
+"failure_time": 7.6,
 "plan": true,
 "file": "data/tracks/highway-DQN_MLP_-lane-3-density-2.0-000.js"
 },
@@ -92,8 +92,8 @@ LARL.catalogue = [
 "seed": 100001,
 "success": false,
 "failure_class": "ego rear-ends its leader",
-"failure_step": 15,
-"failure_time": 3.2,
+"failure_step": 29,
+"failure_time": 6.0,
 "plan": true,
 "file": "data/tracks/highway-DQN_MLP_-lane-3-density-2.0-001.js"
 },
@@ -106,8 +106,8 @@ LARL.catalogue = [
 "seed": 100002,
 "success": false,
 "failure_class": "ego rear-ends its leader",
-"failure_step": 20,
-"failure_time": 4.2,
+"failure_step": 34,
+"failure_time": 7.0,
 "plan": true,
 "file": "data/tracks/highway-DQN_MLP_-lane-3-density-2.0-002.js"
 },
@@ -120,8 +120,8 @@ LARL.catalogue = [
 "seed": 100011,
 "success": false,
 "failure_class": "ego rear-ends its leader",
-"failure_step": 94,
-"failure_time": 19.0,
+"failure_step": 58,
+"failure_time": 11.8,
 "plan": true,
 "file": "data/tracks/highway-DQN_MLP_-lane-3-density-2.0-011.js"
 },
@@ -134,8 +134,8 @@ LARL.catalogue = [
 "seed": 100056,
 "success": false,
 "failure_class": "ego rear-ends its leader",
-"failure_step": 68,
-"failure_time": 13.8,
+"failure_step": 28,
+"failure_time": 5.8,
 "plan": true,
 "file": "data/tracks/highway-DQN_MLP_-lane-3-density-2.0-056.js"
 },
@@ -148,8 +148,8 @@ LARL.catalogue = [
 "seed": 100095,
 "success": false,
 "failure_class": "ego rear-ends its leader",
-"failure_step": 18,
-"failure_time": 3.8,
+"failure_step": 23,
+"failure_time": 4.8,
 "plan": true,
 "file": "data/tracks/highway-DQN_MLP_-lane-3-density-2.0-095.js"
 },
@@ -162,8 +162,8 @@ LARL.catalogue = [
 "seed": 100000,
 "success": false,
 "failure_class": "ego rear-ends its leader",
-"failure_step": 13,
-"failure_time": 2.8,
+"failure_step": 20,
+"failure_time": 4.2,
 "plan": true,
 "file": "data/tracks/highway-DQN_MLP_-lane-3-density-3.0-000.js"
 },
@@ -176,8 +176,8 @@ LARL.catalogue = [
 "seed": 100001,
 "success": false,
 "failure_class": "ego rear-ends its leader",
-"failure_step": 9,
-"failure_time": 2.0,
+"failure_step": 12,
+"failure_time": 2.6,
 "plan": true,
 "file": "data/tracks/highway-DQN_MLP_-lane-3-density-3.0-001.js"
 },
@@ -190,8 +190,8 @@ LARL.catalogue = [
 "seed": 100002,
 "success": false,
 "failure_class": "ego rear-ends its leader",
-"failure_step": 11,
-"failure_time": 2.4,
+"failure_step": 10,
+"failure_time": 2.2,
 "plan": true,
 "file": "data/tracks/highway-DQN_MLP_-lane-3-density-3.0-002.js"
 },
@@ -203,9 +203,9 @@ LARL.catalogue = [
 "index": 7,
 "seed": 100007,
 "success": false,
-"failure_class": "ego rear-ends its leader",
-"failure_step": 2,
-"failure_time": 0.6,
+"failure_class": "other",
+"failure_step": 18,
+"failure_time": 3.8,
 "plan": true,
 "file": "data/tracks/highway-DQN_MLP_-lane-3-density-3.0-007.js"
 },
@@ -218,8 +218,8 @@ LARL.catalogue = [
 "seed": 100008,
 "success": false,
 "failure_class": "ego rear-ends its leader",
-"failure_step": 10,
-"failure_time": 2.2,
+"failure_step": 27,
+"failure_time": 5.6,
 "plan": true,
 "file": "data/tracks/highway-DQN_MLP_-lane-3-density-3.0-008.js"
 },
@@ -232,8 +232,8 @@ LARL.catalogue = [
 "seed": 100011,
 "success": false,
 "failure_class": "ego rear-ends its leader",
-"failure_step": 39,
-"failure_time": 8.0,
+"failure_step": 36,
+"failure_time": 7.4,
 "plan": true,
 "file": "data/tracks/highway-DQN_MLP_-lane-3-density-3.0-011.js"
 },
@@ -246,8 +246,8 @@ LARL.catalogue = [
 "seed": 100025,
 "success": false,
 "failure_class": "ego rear-ends its leader",
-"failure_step": 19,
-"failure_time": 4.0,
+"failure_step": 24,
+"failure_time": 5.0,
 "plan": true,
 "file": "data/tracks/highway-DQN_MLP_-lane-3-density-3.0-025.js"
 },
@@ -260,8 +260,8 @@ LARL.catalogue = [
 "seed": 100056,
 "success": false,
 "failure_class": "spawn conflict",
-"failure_step": 3,
-"failure_time": 0.8,
+"failure_step": 13,
+"failure_time": 2.8,
 "plan": true,
 "file": "data/tracks/highway-DQN_MLP_-lane-3-density-3.0-056.js"
 },
@@ -288,8 +288,8 @@ LARL.catalogue = [
 "seed": 100064,
 "success": false,
 "failure_class": "spawn conflict",
-"failure_step": 9,
-"failure_time": 2.0,
+"failure_step": 19,
+"failure_time": 4.0,
 "plan": true,
 "file": "data/tracks/highway-DQN_MLP_-lane-3-density-3.0-064.js"
 },
@@ -322,20 +322,6 @@ LARL.catalogue = [
 "file": "data/tracks/highway-DRB-FSM_System-lane-3-density-1.0-001.js"
 },
 {
-"key": "highway-DRB-FSM_System-lane-3-density-1.0-002",
-"sim": "highway",
-"method": "DRB-FSM System",
-"scenario": "lane-3-density-1.0",
-"index": 2,
-"seed": 100002,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"plan": true,
-"file": "data/tracks/highway-DRB-FSM_System-lane-3-density-1.0-002.js"
-},
-{
 "key": "highway-DRB-FSM_System-lane-3-density-1.0-007",
 "sim": "highway",
 "method": "DRB-FSM System",
@@ -362,6 +348,20 @@ LARL.catalogue = [
 "failure_time": 0.2,
 "plan": true,
 "file": "data/tracks/highway-DRB-FSM_System-lane-3-density-1.0-008.js"
+},
+{
+"key": "highway-DRB-FSM_System-lane-3-density-1.0-009",
+"sim": "highway",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-1.0",
+"index": 9,
+"seed": 100009,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/highway-DRB-FSM_System-lane-3-density-1.0-009.js"
 },
 {
 "key": "highway-DRB-FSM_System-lane-3-density-2.0-000",
@@ -980,20 +980,6 @@ LARL.catalogue = [
 "file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-1.0-001.js"
 },
 {
-"key": "highway-Lane_keep_MPC-lane-3-density-1.0-002",
-"sim": "highway",
-"method": "Lane keep + MPC",
-"scenario": "lane-3-density-1.0",
-"index": 2,
-"seed": 100002,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"plan": false,
-"file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-1.0-002.js"
-},
-{
 "key": "highway-Lane_keep_MPC-lane-3-density-1.0-007",
 "sim": "highway",
 "method": "Lane keep + MPC",
@@ -1020,6 +1006,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-1.0-008.js"
+},
+{
+"key": "highway-Lane_keep_MPC-lane-3-density-1.0-009",
+"sim": "highway",
+"method": "Lane keep + MPC",
+"scenario": "lane-3-density-1.0",
+"index": 9,
+"seed": 100009,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-1.0-009.js"
 },
 {
 "key": "highway-Lane_keep_MPC-lane-3-density-2.0-000",
@@ -2002,20 +2002,6 @@ LARL.catalogue = [
 "file": "data/tracks/highway-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-001.js"
 },
 {
-"key": "highway-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-002",
-"sim": "highway",
-"method": "LA-RL 1 Hz (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts)",
-"scenario": "lane-3-density-1.0",
-"index": 2,
-"seed": 100002,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"plan": true,
-"file": "data/tracks/highway-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-002.js"
-},
-{
 "key": "highway-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-007",
 "sim": "highway",
 "method": "LA-RL 1 Hz (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts)",
@@ -2042,6 +2028,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/highway-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-008.js"
+},
+{
+"key": "highway-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-009",
+"sim": "highway",
+"method": "LA-RL 1 Hz (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts)",
+"scenario": "lane-3-density-1.0",
+"index": 9,
+"seed": 100009,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-009.js"
 },
 {
 "key": "highway-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-2.0-000",
@@ -2296,20 +2296,6 @@ LARL.catalogue = [
 "file": "data/tracks/highway-LA-RL_legal_0.956_informed_prompt_legal_actions_only_-lane-3-density-1.0-001.js"
 },
 {
-"key": "highway-LA-RL_legal_0.956_informed_prompt_legal_actions_only_-lane-3-density-1.0-002",
-"sim": "highway",
-"method": "LA-RL+ legal (\u03b3 = 0.956, informed prompt, legal actions only)",
-"scenario": "lane-3-density-1.0",
-"index": 2,
-"seed": 100002,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"plan": true,
-"file": "data/tracks/highway-LA-RL_legal_0.956_informed_prompt_legal_actions_only_-lane-3-density-1.0-002.js"
-},
-{
 "key": "highway-LA-RL_legal_0.956_informed_prompt_legal_actions_only_-lane-3-density-1.0-007",
 "sim": "highway",
 "method": "LA-RL+ legal (\u03b3 = 0.956, informed prompt, legal actions only)",
@@ -2336,6 +2322,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/highway-LA-RL_legal_0.956_informed_prompt_legal_actions_only_-lane-3-density-1.0-008.js"
+},
+{
+"key": "highway-LA-RL_legal_0.956_informed_prompt_legal_actions_only_-lane-3-density-1.0-009",
+"sim": "highway",
+"method": "LA-RL+ legal (\u03b3 = 0.956, informed prompt, legal actions only)",
+"scenario": "lane-3-density-1.0",
+"index": 9,
+"seed": 100009,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_legal_0.956_informed_prompt_legal_actions_only_-lane-3-density-1.0-009.js"
 },
 {
 "key": "highway-LA-RL_legal_0.956_informed_prompt_legal_actions_only_-lane-3-density-2.0-000",
@@ -2590,20 +2590,6 @@ LARL.catalogue = [
 "file": "data/tracks/highway-LA-RL_0.956_-lane-3-density-1.0-001.js"
 },
 {
-"key": "highway-LA-RL_0.956_-lane-3-density-1.0-002",
-"sim": "highway",
-"method": "LA-RL+ (\u03b3 = 0.956)",
-"scenario": "lane-3-density-1.0",
-"index": 2,
-"seed": 100002,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"plan": true,
-"file": "data/tracks/highway-LA-RL_0.956_-lane-3-density-1.0-002.js"
-},
-{
 "key": "highway-LA-RL_0.956_-lane-3-density-1.0-007",
 "sim": "highway",
 "method": "LA-RL+ (\u03b3 = 0.956)",
@@ -2630,6 +2616,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/highway-LA-RL_0.956_-lane-3-density-1.0-008.js"
+},
+{
+"key": "highway-LA-RL_0.956_-lane-3-density-1.0-009",
+"sim": "highway",
+"method": "LA-RL+ (\u03b3 = 0.956)",
+"scenario": "lane-3-density-1.0",
+"index": 9,
+"seed": 100009,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_0.956_-lane-3-density-1.0-009.js"
 },
 {
 "key": "highway-LA-RL_0.956_-lane-3-density-2.0-000",
@@ -3976,20 +3976,6 @@ LARL.catalogue = [
 "file": "data/tracks/highway-LA-RL-lane-3-density-1.0-001.js"
 },
 {
-"key": "highway-LA-RL-lane-3-density-1.0-002",
-"sim": "highway",
-"method": "LA-RL",
-"scenario": "lane-3-density-1.0",
-"index": 2,
-"seed": 100002,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"plan": true,
-"file": "data/tracks/highway-LA-RL-lane-3-density-1.0-002.js"
-},
-{
 "key": "highway-LA-RL-lane-3-density-1.0-007",
 "sim": "highway",
 "method": "LA-RL",
@@ -4016,6 +4002,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/highway-LA-RL-lane-3-density-1.0-008.js"
+},
+{
+"key": "highway-LA-RL-lane-3-density-1.0-009",
+"sim": "highway",
+"method": "LA-RL",
+"scenario": "lane-3-density-1.0",
+"index": 9,
+"seed": 100009,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL-lane-3-density-1.0-009.js"
 },
 {
 "key": "highway-LA-RL-lane-3-density-2.0-000",
@@ -4634,20 +4634,6 @@ LARL.catalogue = [
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-001.js"
 },
 {
-"key": "highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-002",
-"sim": "highway",
-"method": "Rule (gap acceptance) + MPC",
-"scenario": "lane-3-density-1.0",
-"index": 2,
-"seed": 100002,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"plan": false,
-"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-002.js"
-},
-{
 "key": "highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-007",
 "sim": "highway",
 "method": "Rule (gap acceptance) + MPC",
@@ -4674,6 +4660,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-008.js"
+},
+{
+"key": "highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-009",
+"sim": "highway",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-3-density-1.0",
+"index": 9,
+"seed": 100009,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-009.js"
 },
 {
 "key": "highway-Rule_gap_acceptance_MPC-lane-3-density-2.0-000",
@@ -5292,20 +5292,6 @@ LARL.catalogue = [
 "file": "data/tracks/highway-SO-DM_System-lane-3-density-1.0-001.js"
 },
 {
-"key": "highway-SO-DM_System-lane-3-density-1.0-002",
-"sim": "highway",
-"method": "SO-DM System",
-"scenario": "lane-3-density-1.0",
-"index": 2,
-"seed": 100002,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"plan": true,
-"file": "data/tracks/highway-SO-DM_System-lane-3-density-1.0-002.js"
-},
-{
 "key": "highway-SO-DM_System-lane-3-density-1.0-007",
 "sim": "highway",
 "method": "SO-DM System",
@@ -5332,6 +5318,20 @@ LARL.catalogue = [
 "failure_time": 0.2,
 "plan": true,
 "file": "data/tracks/highway-SO-DM_System-lane-3-density-1.0-008.js"
+},
+{
+"key": "highway-SO-DM_System-lane-3-density-1.0-009",
+"sim": "highway",
+"method": "SO-DM System",
+"scenario": "lane-3-density-1.0",
+"index": 9,
+"seed": 100009,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/highway-SO-DM_System-lane-3-density-1.0-009.js"
 },
 {
 "key": "highway-SO-DM_System-lane-3-density-2.0-000",
@@ -5950,20 +5950,6 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-1.0-001.js"
 },
 {
-"key": "sumo-DRB-FSM_System-lane-3-density-1.0-002",
-"sim": "sumo",
-"method": "DRB-FSM System",
-"scenario": "lane-3-density-1.0",
-"index": 2,
-"seed": 100002,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"plan": true,
-"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-1.0-002.js"
-},
-{
 "key": "sumo-DRB-FSM_System-lane-3-density-1.0-007",
 "sim": "sumo",
 "method": "DRB-FSM System",
@@ -5990,6 +5976,20 @@ LARL.catalogue = [
 "failure_time": 0.2,
 "plan": true,
 "file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-1.0-008.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-3-density-1.0-009",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-1.0",
+"index": 9,
+"seed": 100009,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-1.0-009.js"
 },
 {
 "key": "sumo-DRB-FSM_System-lane-3-density-2.0-000",
@@ -6608,20 +6608,6 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-1.0-001.js"
 },
 {
-"key": "sumo-Lane_keep_MPC-lane-3-density-1.0-002",
-"sim": "sumo",
-"method": "Lane keep + MPC",
-"scenario": "lane-3-density-1.0",
-"index": 2,
-"seed": 100002,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"plan": false,
-"file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-1.0-002.js"
-},
-{
 "key": "sumo-Lane_keep_MPC-lane-3-density-1.0-007",
 "sim": "sumo",
 "method": "Lane keep + MPC",
@@ -6648,6 +6634,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-1.0-008.js"
+},
+{
+"key": "sumo-Lane_keep_MPC-lane-3-density-1.0-009",
+"sim": "sumo",
+"method": "Lane keep + MPC",
+"scenario": "lane-3-density-1.0",
+"index": 9,
+"seed": 100009,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-1.0-009.js"
 },
 {
 "key": "sumo-Lane_keep_MPC-lane-3-density-2.0-000",
@@ -7630,20 +7630,6 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-001.js"
 },
 {
-"key": "sumo-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-002",
-"sim": "sumo",
-"method": "LA-RL 1 Hz (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts)",
-"scenario": "lane-3-density-1.0",
-"index": 2,
-"seed": 100002,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"plan": true,
-"file": "data/tracks/sumo-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-002.js"
-},
-{
 "key": "sumo-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-007",
 "sim": "sumo",
 "method": "LA-RL 1 Hz (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts)",
@@ -7670,6 +7656,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/sumo-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-008.js"
+},
+{
+"key": "sumo-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-009",
+"sim": "sumo",
+"method": "LA-RL 1 Hz (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts)",
+"scenario": "lane-3-density-1.0",
+"index": 9,
+"seed": 100009,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-009.js"
 },
 {
 "key": "sumo-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-2.0-000",
@@ -9016,20 +9016,6 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-LA-RL-lane-3-density-1.0-001.js"
 },
 {
-"key": "sumo-LA-RL-lane-3-density-1.0-002",
-"sim": "sumo",
-"method": "LA-RL",
-"scenario": "lane-3-density-1.0",
-"index": 2,
-"seed": 100002,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"plan": true,
-"file": "data/tracks/sumo-LA-RL-lane-3-density-1.0-002.js"
-},
-{
 "key": "sumo-LA-RL-lane-3-density-1.0-007",
 "sim": "sumo",
 "method": "LA-RL",
@@ -9056,6 +9042,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/sumo-LA-RL-lane-3-density-1.0-008.js"
+},
+{
+"key": "sumo-LA-RL-lane-3-density-1.0-009",
+"sim": "sumo",
+"method": "LA-RL",
+"scenario": "lane-3-density-1.0",
+"index": 9,
+"seed": 100009,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL-lane-3-density-1.0-009.js"
 },
 {
 "key": "sumo-LA-RL-lane-3-density-2.0-000",
@@ -9674,20 +9674,6 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-001.js"
 },
 {
-"key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-002",
-"sim": "sumo",
-"method": "Rule (gap acceptance) + MPC",
-"scenario": "lane-3-density-1.0",
-"index": 2,
-"seed": 100002,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"plan": false,
-"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-002.js"
-},
-{
 "key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-007",
 "sim": "sumo",
 "method": "Rule (gap acceptance) + MPC",
@@ -9714,6 +9700,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-008.js"
+},
+{
+"key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-009",
+"sim": "sumo",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-3-density-1.0",
+"index": 9,
+"seed": 100009,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-009.js"
 },
 {
 "key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-2.0-000",
@@ -10332,20 +10332,6 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-SO-DM_System-lane-3-density-1.0-001.js"
 },
 {
-"key": "sumo-SO-DM_System-lane-3-density-1.0-002",
-"sim": "sumo",
-"method": "SO-DM System",
-"scenario": "lane-3-density-1.0",
-"index": 2,
-"seed": 100002,
-"success": true,
-"failure_class": null,
-"failure_step": null,
-"failure_time": null,
-"plan": true,
-"file": "data/tracks/sumo-SO-DM_System-lane-3-density-1.0-002.js"
-},
-{
 "key": "sumo-SO-DM_System-lane-3-density-1.0-007",
 "sim": "sumo",
 "method": "SO-DM System",
@@ -10372,6 +10358,20 @@ LARL.catalogue = [
 "failure_time": 0.2,
 "plan": true,
 "file": "data/tracks/sumo-SO-DM_System-lane-3-density-1.0-008.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-3-density-1.0-009",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-3-density-1.0",
+"index": 9,
+"seed": 100009,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-3-density-1.0-009.js"
 },
 {
 "key": "sumo-SO-DM_System-lane-3-density-2.0-000",
