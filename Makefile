@@ -44,10 +44,10 @@ bench-eval:
 sumo-networks:  # rebuild sumo_scenarios/*.net.xml (committed; only needed after changing the road)
 	$(PY) sumo_scenarios/generate.py
 
-# THREADS=N: torch threads of each training or evaluation (empty: torch's default, one per core). Two jobs side by side on two
-# cores need THREADS=1 each, or the compiled kernels' OpenMP threads spin on each other's core (once, here,
-# from the progress bars: a larl-1hz training at 0.47 instead of 2.1 decisions/s beside a SUMO evaluation at
-# 60-90 instead of 13 s per track)
+# THREADS=N: torch threads of each training or evaluation (empty: torch's default, one per core). Two jobs side
+# by side on two cores need THREADS=1 each, or the compiled kernels' OpenMP threads spin on each other's core
+# (once, here, from the progress bars: a larl-1hz training at 0.47 instead of 2.1 decisions/s beside a SUMO
+# evaluation at 60-90 instead of 13 s per track)
 THREADS ?=
 threads = $(if $(THREADS),--threads $(THREADS),)
 # EVAL_TRACKS=N: only the first N tracks per scenario (empty: the full protocols, eval/protocols.json)

@@ -214,7 +214,7 @@ class TrainCallback(BaseCallback):
                         observation_dim=int(np.prod(policy.observation_space.shape)))
         self._saved_at = self.model.num_timesteps
         plot_training_curve(self.out)
-        write_summary(self.out, self.model.num_timesteps)
+        write_summary(self.out, self.model.num_timesteps, self.args.decision_period)
 
 
 def read_progress(out: Path):
@@ -258,17 +258,16 @@ def plot_training_curve(out: Path) -> Path | None:
     return path
 
 
-def budget(out: Path, num_timesteps: int) -> str:
-    """The training budget in words: control steps (0.2 s each), or decisions of several of them."""
-    args = out / "args.json"
-    period = json.loads(args.read_text()).get("decision_period", 1) if args.is_file() else 1
+def budget(num_timesteps: int, period: int) -> str:
+    """The training budget in words: control steps (0.2 s each), or decisions of ``period`` of them."""
     if period == 1:
         return f"**{num_timesteps}** control steps"
     return f"**{num_timesteps}** decisions of {period} control steps ({num_timesteps * period} control steps)"
 
 
-def write_summary(out: Path, num_timesteps: int) -> Path:
-    """``summary.md``: the budget reached so far and the last logged reward and success rate."""
+def write_summary(out: Path, num_timesteps: int, decision_period: int) -> Path:
+    """``summary.md``: the budget reached so far (``num_timesteps`` decisions of ``decision_period`` control
+    steps) and the last logged reward and success rate."""
     data = read_progress(out)
     last = data.iloc[-1] if len(data) else {}
 
@@ -277,7 +276,8 @@ def write_summary(out: Path, num_timesteps: int) -> Path:
 
     commands = (out / "command.txt").read_text().strip().splitlines() if (out / "command.txt").is_file() else []
     lines = [f"# Training run `{out.name}`", "",
-             f"- environment steps trained: {budget(out, num_timesteps)} (the paper trains LA-RL 40,000 control steps)",
+             f"- environment steps trained: {budget(num_timesteps, decision_period)} "
+             "(the paper trains LA-RL 40,000 control steps)",
              f"- updates logged (progress.csv rows): {len(data)}",
              f"- last mean episode reward (SB3 `rollout/ep_rew_mean`): {value('rollout/ep_rew_mean')}",
              f"- last success rate over 20 training episodes: {value('rollout/success_rate')}",
@@ -344,7 +344,7 @@ def train(args: TrainArgs) -> Path:
     if checkpoint is not None and int(checkpoint["num_timesteps"]) >= args.timesteps:
         print(f"{out} has trained {checkpoint['num_timesteps']} of {args.timesteps} steps: nothing left to train")
         plot_training_curve(out)  # refreshed, with no model or simulator built
-        write_summary(out, int(checkpoint["num_timesteps"]))
+        write_summary(out, int(checkpoint["num_timesteps"]), args.decision_period)
         return out / CHECKPOINT
     if checkpoint is not None:
         _keep_progress_segment(out)
