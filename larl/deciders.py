@@ -61,9 +61,8 @@ MAX_EPISODES = 4096  # episodes a decider with memory remembers at once (the old
 
 
 class Decider(Protocol):
-    """Maps observations to lateral actions. One that decides at some steps only
-    (:class:`larl.decision_period.PeriodicDecider`) also sets ``last_decided``, the last call's rows (B,)
-    that were decisions."""
+    """Maps observations to lateral actions. One that decides at some steps only is a
+    :class:`larl.decision_period.PeriodicDecider` (:func:`decided_rows` says which rows were decisions)."""
 
     name: str
 
@@ -84,6 +83,13 @@ class EpisodeMemory(dict):
             self.pop(next(iter(self)))
         self[key] = value = self.make()
         return value
+
+
+def decided_rows(decider: Decider, rows: int) -> np.ndarray:
+    """The rows (rows,) of ``decider``'s last call that were decisions: all, unless it decides periodically."""
+    if isinstance(decider, PeriodicDecider):
+        return decider.last_decided
+    return np.ones(rows, dtype=bool)
 
 
 class KeepDecider:

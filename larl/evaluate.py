@@ -34,7 +34,7 @@ import numpy as np
 from tqdm import tqdm
 
 from larl.config import COMPILED_WEIGHTS, SIMULATORS, get_planner_config, get_scenario
-from larl.deciders import DECIDERS, check_decider_checkpoint, decider_info, make_decider
+from larl.deciders import DECIDERS, check_decider_checkpoint, decided_rows, decider_info, make_decider
 from larl.metrics import METRICS_VERSION, lane_change_behaviour, step_record, summarise_tracks, track_metrics
 from larl.oracle import spawn_survivable
 from larl.paths import EVAL, RESULTS
@@ -209,8 +209,7 @@ class Driver:
             actions = self.decider.decide(np.stack([a["obs"] for a in active]),
                                           [(a["track"].scenario, a["track"].index) for a in active])
             elapsed = time.perf_counter() - start
-            decided = getattr(self.decider, "last_decided", None)  # a decider that skips steps says which rows
-            decided = np.ones(len(active), dtype=bool) if decided is None else decided
+            decided = decided_rows(self.decider, len(active))
             per_decision = elapsed / max(int(decided.sum()), 1)
             still = []
             for a, action, row_decided in zip(active, actions, decided, strict=True):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT, SLOW_DECISION_PERIOD, PPOConfig
-from larl.deciders import check_decider_checkpoint, make_decider
+from larl.deciders import check_decider_checkpoint, decided_rows, make_decider
 from larl.decision_period import DecisionPeriodEnv, PeriodicDecider
 from larl.env import LARLEnv, spaces
 from larl.evaluate import main as evaluate
@@ -73,9 +73,13 @@ def test_a_periodic_decider_asks_each_episode_every_period_th_step():
     inner = Recorder()
     decider = PeriodicDecider(inner, 3)
     observations = np.zeros((2, 4))
-    answers = [decider.decide(observations, ["a", "b"]).tolist() for _ in range(2)]
-    answers += [decider.decide(observations, ["b", "c"]).tolist() for _ in range(3)]  # "c" starts two steps later
+    answers, decided = [], []
+    for keys in [["a", "b"]] * 2 + [["b", "c"]] * 3:  # "c" starts two steps later
+        answers.append(decider.decide(observations, keys).tolist())
+        decided.append(decided_rows(decider, 2).tolist())
     assert answers == [[2, 2], [1, 1], [1, 2], [2, 1], [1, 1]]  # b: its steps 0 and 3; c: its step 0
+    assert decided == [[True, True], [False, False], [False, True], [True, False], [False, False]]
+    assert decided_rows(inner, 3).tolist() == [True] * 3  # a decider without a period decides every row
     assert inner.asked == [["a", "b"], ["c"], ["b"]]  # only the episodes due
     with pytest.raises(ValueError, match="needs each row's episode key"):
         decider.decide(observations)
