@@ -173,15 +173,17 @@ ship-checkpoints:
 	$(PY) -m larl.ship runs/challenging__larl-simple-reward__seed0 eval/checkpoints/larl-simple-reward-challenging --replace
 
 # each protocol's shipped checkpoint (LA-RL's, or a named configuration's) on its protocol in both simulators; training seeds 1
-# and 2 in highway-env (eval-larl-seeds: their shipped files, eval/checkpoints/larl-<protocol>-seed<N>)
+# and 2 in highway-env (eval-larl-seeds: their shipped files, eval/checkpoints/<METHOD>-<protocol>-seed<N>; METHOD=larl,
+# or a named configuration: make eval-larl-seeds METHOD=larl-1hz)
 eval-larl eval-larl-plus eval-larl-legal eval-larl-commit eval-larl-1hz: eval-%:
 	for s in highway sumo; do for p in $(PROTOCOLS); do $(EVAL) --decider $* --compile --sim $$s --protocol $$p \
 		|| exit 1; done; done
 	$(PY) -m larl.report
 
+METHOD ?= larl
 eval-larl-seeds:
-	for seed in 1 2; do for p in $(PROTOCOLS); do \
-		$(EVAL_LARL) --sim highway --protocol $$p --checkpoint eval/checkpoints/larl-$$p-seed$$seed/checkpoints/last.pt || exit 1; \
+	for seed in 1 2; do for p in $(PROTOCOLS); do $(EVAL) --decider $(METHOD) --compile --sim highway --protocol $$p \
+		--checkpoint eval/checkpoints/$(METHOD)-$$p-seed$$seed/checkpoints/last.pt || exit 1; \
 	done; done
 	$(PY) -m larl.report
 
