@@ -28,6 +28,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-DQN_MLP_-lane-3-density-1.0-001.js"
 },
 {
+"key": "highway-DQN_MLP_-lane-3-density-1.0-002",
+"sim": "highway",
+"method": "DQN (MLP)",
+"scenario": "lane-3-density-1.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-DQN_MLP_-lane-3-density-1.0-002.js"
+},
+{
 "key": "highway-DQN_MLP_-lane-3-density-1.0-003",
 "sim": "highway",
 "method": "DQN (MLP)",
@@ -40,6 +54,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/highway-DQN_MLP_-lane-3-density-1.0-003.js"
+},
+{
+"key": "highway-DQN_MLP_-lane-3-density-1.0-004",
+"sim": "highway",
+"method": "DQN (MLP)",
+"scenario": "lane-3-density-1.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-DQN_MLP_-lane-3-density-1.0-004.js"
 },
 {
 "key": "highway-DQN_MLP_-lane-3-density-1.0-007",
@@ -336,6 +364,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-DRB-FSM_System-lane-3-density-1.0-001.js"
 },
 {
+"key": "highway-DRB-FSM_System-lane-3-density-1.0-002",
+"sim": "highway",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-1.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-DRB-FSM_System-lane-3-density-1.0-002.js"
+},
+{
 "key": "highway-DRB-FSM_System-lane-3-density-1.0-003",
 "sim": "highway",
 "method": "DRB-FSM System",
@@ -348,6 +390,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/highway-DRB-FSM_System-lane-3-density-1.0-003.js"
+},
+{
+"key": "highway-DRB-FSM_System-lane-3-density-1.0-004",
+"sim": "highway",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-1.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-DRB-FSM_System-lane-3-density-1.0-004.js"
 },
 {
 "key": "highway-DRB-FSM_System-lane-3-density-1.0-007",
@@ -1008,6 +1064,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-1.0-001.js"
 },
 {
+"key": "highway-Lane_keep_MPC-lane-3-density-1.0-002",
+"sim": "highway",
+"method": "Lane keep + MPC",
+"scenario": "lane-3-density-1.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-1.0-002.js"
+},
+{
 "key": "highway-Lane_keep_MPC-lane-3-density-1.0-003",
 "sim": "highway",
 "method": "Lane keep + MPC",
@@ -1020,6 +1090,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-1.0-003.js"
+},
+{
+"key": "highway-Lane_keep_MPC-lane-3-density-1.0-004",
+"sim": "highway",
+"method": "Lane keep + MPC",
+"scenario": "lane-3-density-1.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-1.0-004.js"
 },
 {
 "key": "highway-Lane_keep_MPC-lane-3-density-1.0-007",
@@ -2044,6 +2128,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-001.js"
 },
 {
+"key": "highway-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-002",
+"sim": "highway",
+"method": "LA-RL 1 Hz (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts)",
+"scenario": "lane-3-density-1.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-002.js"
+},
+{
 "key": "highway-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-003",
 "sim": "highway",
 "method": "LA-RL 1 Hz (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts)",
@@ -2056,6 +2154,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/highway-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-003.js"
+},
+{
+"key": "highway-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-004",
+"sim": "highway",
+"method": "LA-RL 1 Hz (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts)",
+"scenario": "lane-3-density-1.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-004.js"
 },
 {
 "key": "highway-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-007",
@@ -2352,6 +2464,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-LA-RL_legal_0.956_informed_prompt_legal_actions_only_-lane-3-density-1.0-001.js"
 },
 {
+"key": "highway-LA-RL_legal_0.956_informed_prompt_legal_actions_only_-lane-3-density-1.0-002",
+"sim": "highway",
+"method": "LA-RL+ legal (\u03b3 = 0.956, informed prompt, legal actions only)",
+"scenario": "lane-3-density-1.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_legal_0.956_informed_prompt_legal_actions_only_-lane-3-density-1.0-002.js"
+},
+{
 "key": "highway-LA-RL_legal_0.956_informed_prompt_legal_actions_only_-lane-3-density-1.0-003",
 "sim": "highway",
 "method": "LA-RL+ legal (\u03b3 = 0.956, informed prompt, legal actions only)",
@@ -2364,6 +2490,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/highway-LA-RL_legal_0.956_informed_prompt_legal_actions_only_-lane-3-density-1.0-003.js"
+},
+{
+"key": "highway-LA-RL_legal_0.956_informed_prompt_legal_actions_only_-lane-3-density-1.0-004",
+"sim": "highway",
+"method": "LA-RL+ legal (\u03b3 = 0.956, informed prompt, legal actions only)",
+"scenario": "lane-3-density-1.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_legal_0.956_informed_prompt_legal_actions_only_-lane-3-density-1.0-004.js"
 },
 {
 "key": "highway-LA-RL_legal_0.956_informed_prompt_legal_actions_only_-lane-3-density-1.0-007",
@@ -2660,6 +2800,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-LA-RL_0.956_-lane-3-density-1.0-001.js"
 },
 {
+"key": "highway-LA-RL_0.956_-lane-3-density-1.0-002",
+"sim": "highway",
+"method": "LA-RL+ (\u03b3 = 0.956)",
+"scenario": "lane-3-density-1.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_0.956_-lane-3-density-1.0-002.js"
+},
+{
 "key": "highway-LA-RL_0.956_-lane-3-density-1.0-003",
 "sim": "highway",
 "method": "LA-RL+ (\u03b3 = 0.956)",
@@ -2672,6 +2826,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/highway-LA-RL_0.956_-lane-3-density-1.0-003.js"
+},
+{
+"key": "highway-LA-RL_0.956_-lane-3-density-1.0-004",
+"sim": "highway",
+"method": "LA-RL+ (\u03b3 = 0.956)",
+"scenario": "lane-3-density-1.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_0.956_-lane-3-density-1.0-004.js"
 },
 {
 "key": "highway-LA-RL_0.956_-lane-3-density-1.0-007",
@@ -4060,6 +4228,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-LA-RL-lane-3-density-1.0-001.js"
 },
 {
+"key": "highway-LA-RL-lane-3-density-1.0-002",
+"sim": "highway",
+"method": "LA-RL",
+"scenario": "lane-3-density-1.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL-lane-3-density-1.0-002.js"
+},
+{
 "key": "highway-LA-RL-lane-3-density-1.0-003",
 "sim": "highway",
 "method": "LA-RL",
@@ -4072,6 +4254,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/highway-LA-RL-lane-3-density-1.0-003.js"
+},
+{
+"key": "highway-LA-RL-lane-3-density-1.0-004",
+"sim": "highway",
+"method": "LA-RL",
+"scenario": "lane-3-density-1.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL-lane-3-density-1.0-004.js"
 },
 {
 "key": "highway-LA-RL-lane-3-density-1.0-007",
@@ -4732,6 +4928,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-001.js"
 },
 {
+"key": "highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-002",
+"sim": "highway",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-3-density-1.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-002.js"
+},
+{
 "key": "highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-003",
 "sim": "highway",
 "method": "Rule (gap acceptance) + MPC",
@@ -4744,6 +4954,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-003.js"
+},
+{
+"key": "highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-004",
+"sim": "highway",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-3-density-1.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-004.js"
 },
 {
 "key": "highway-Rule_gap_acceptance_MPC-lane-3-density-1.0-007",
@@ -5404,6 +5628,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-SO-DM_System-lane-3-density-1.0-001.js"
 },
 {
+"key": "highway-SO-DM_System-lane-3-density-1.0-002",
+"sim": "highway",
+"method": "SO-DM System",
+"scenario": "lane-3-density-1.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-SO-DM_System-lane-3-density-1.0-002.js"
+},
+{
 "key": "highway-SO-DM_System-lane-3-density-1.0-003",
 "sim": "highway",
 "method": "SO-DM System",
@@ -5416,6 +5654,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/highway-SO-DM_System-lane-3-density-1.0-003.js"
+},
+{
+"key": "highway-SO-DM_System-lane-3-density-1.0-004",
+"sim": "highway",
+"method": "SO-DM System",
+"scenario": "lane-3-density-1.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-SO-DM_System-lane-3-density-1.0-004.js"
 },
 {
 "key": "highway-SO-DM_System-lane-3-density-1.0-007",
@@ -6076,6 +6328,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-DQN_MLP_-lane-3-density-1.0-001.js"
 },
 {
+"key": "sumo-DQN_MLP_-lane-3-density-1.0-002",
+"sim": "sumo",
+"method": "DQN (MLP)",
+"scenario": "lane-3-density-1.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-DQN_MLP_-lane-3-density-1.0-002.js"
+},
+{
 "key": "sumo-DQN_MLP_-lane-3-density-1.0-003",
 "sim": "sumo",
 "method": "DQN (MLP)",
@@ -6088,6 +6354,20 @@ LARL.catalogue = [
 "failure_time": 38.4,
 "plan": true,
 "file": "data/tracks/sumo-DQN_MLP_-lane-3-density-1.0-003.js"
+},
+{
+"key": "sumo-DQN_MLP_-lane-3-density-1.0-004",
+"sim": "sumo",
+"method": "DQN (MLP)",
+"scenario": "lane-3-density-1.0",
+"index": 4,
+"seed": 100004,
+"success": false,
+"failure_class": "ego rear-ends its leader",
+"failure_step": 107,
+"failure_time": 21.6,
+"plan": true,
+"file": "data/tracks/sumo-DQN_MLP_-lane-3-density-1.0-004.js"
 },
 {
 "key": "sumo-DQN_MLP_-lane-3-density-1.0-007",
@@ -6384,6 +6664,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-1.0-001.js"
 },
 {
+"key": "sumo-DRB-FSM_System-lane-3-density-1.0-002",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-1.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-1.0-002.js"
+},
+{
 "key": "sumo-DRB-FSM_System-lane-3-density-1.0-003",
 "sim": "sumo",
 "method": "DRB-FSM System",
@@ -6396,6 +6690,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-1.0-003.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-3-density-1.0-004",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-1.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-1.0-004.js"
 },
 {
 "key": "sumo-DRB-FSM_System-lane-3-density-1.0-007",
@@ -7056,6 +7364,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-1.0-001.js"
 },
 {
+"key": "sumo-Lane_keep_MPC-lane-3-density-1.0-002",
+"sim": "sumo",
+"method": "Lane keep + MPC",
+"scenario": "lane-3-density-1.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-1.0-002.js"
+},
+{
 "key": "sumo-Lane_keep_MPC-lane-3-density-1.0-003",
 "sim": "sumo",
 "method": "Lane keep + MPC",
@@ -7068,6 +7390,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-1.0-003.js"
+},
+{
+"key": "sumo-Lane_keep_MPC-lane-3-density-1.0-004",
+"sim": "sumo",
+"method": "Lane keep + MPC",
+"scenario": "lane-3-density-1.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-1.0-004.js"
 },
 {
 "key": "sumo-Lane_keep_MPC-lane-3-density-1.0-007",
@@ -8092,6 +8428,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-001.js"
 },
 {
+"key": "sumo-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-002",
+"sim": "sumo",
+"method": "LA-RL 1 Hz (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts)",
+"scenario": "lane-3-density-1.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-002.js"
+},
+{
 "key": "sumo-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-003",
 "sim": "sumo",
 "method": "LA-RL 1 Hz (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts)",
@@ -8104,6 +8454,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/sumo-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-003.js"
+},
+{
+"key": "sumo-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-004",
+"sim": "sumo",
+"method": "LA-RL 1 Hz (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts)",
+"scenario": "lane-3-density-1.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-004.js"
 },
 {
 "key": "sumo-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-1.0-007",
@@ -9492,6 +9856,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-LA-RL-lane-3-density-1.0-001.js"
 },
 {
+"key": "sumo-LA-RL-lane-3-density-1.0-002",
+"sim": "sumo",
+"method": "LA-RL",
+"scenario": "lane-3-density-1.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL-lane-3-density-1.0-002.js"
+},
+{
 "key": "sumo-LA-RL-lane-3-density-1.0-003",
 "sim": "sumo",
 "method": "LA-RL",
@@ -9504,6 +9882,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/sumo-LA-RL-lane-3-density-1.0-003.js"
+},
+{
+"key": "sumo-LA-RL-lane-3-density-1.0-004",
+"sim": "sumo",
+"method": "LA-RL",
+"scenario": "lane-3-density-1.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL-lane-3-density-1.0-004.js"
 },
 {
 "key": "sumo-LA-RL-lane-3-density-1.0-007",
@@ -10136,6 +10528,342 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-LLM_zero-shot_MPC-lane-5-density-3.0-009.js"
 },
 {
+"key": "sumo-PPO_MLP_-lane-3-density-1.0-000",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-1.0",
+"index": 0,
+"seed": 100000,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-1.0-000.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-1.0-001",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-1.0",
+"index": 1,
+"seed": 100001,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-1.0-001.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-1.0-002",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-1.0",
+"index": 2,
+"seed": 100002,
+"success": false,
+"failure_class": "ego rear-ends its leader",
+"failure_step": 52,
+"failure_time": 10.6,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-1.0-002.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-1.0-003",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-1.0",
+"index": 3,
+"seed": 100003,
+"success": false,
+"failure_class": "ego rear-ends its leader",
+"failure_step": 155,
+"failure_time": 31.2,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-1.0-003.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-1.0-004",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-1.0",
+"index": 4,
+"seed": 100004,
+"success": false,
+"failure_class": "ego rear-ends its leader",
+"failure_step": 60,
+"failure_time": 12.2,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-1.0-004.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-1.0-007",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-1.0",
+"index": 7,
+"seed": 100007,
+"success": false,
+"failure_class": "ego rear-ends its leader",
+"failure_step": 43,
+"failure_time": 8.8,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-1.0-007.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-1.0-008",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-1.0",
+"index": 8,
+"seed": 100008,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-1.0-008.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-1.0-009",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-1.0",
+"index": 9,
+"seed": 100009,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-1.0-009.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-2.0-000",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-2.0",
+"index": 0,
+"seed": 100000,
+"success": false,
+"failure_class": "ego rear-ends its leader",
+"failure_step": 8,
+"failure_time": 1.8,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-2.0-000.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-2.0-001",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-2.0",
+"index": 1,
+"seed": 100001,
+"success": false,
+"failure_class": "ego rear-ends its leader",
+"failure_step": 20,
+"failure_time": 4.2,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-2.0-001.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-2.0-002",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-2.0",
+"index": 2,
+"seed": 100002,
+"success": false,
+"failure_class": "ego rear-ends its leader",
+"failure_step": 19,
+"failure_time": 4.0,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-2.0-002.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-2.0-011",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-2.0",
+"index": 11,
+"seed": 100011,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 4,
+"failure_time": 1.0,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-2.0-011.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-2.0-056",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-2.0",
+"index": 56,
+"seed": 100056,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 5,
+"failure_time": 1.2,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-2.0-056.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-2.0-095",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-2.0",
+"index": 95,
+"seed": 100095,
+"success": false,
+"failure_class": "other",
+"failure_step": 15,
+"failure_time": 3.2,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-2.0-095.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-3.0-000",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-3.0",
+"index": 0,
+"seed": 100000,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 5,
+"failure_time": 1.2,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-3.0-000.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-3.0-001",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-3.0",
+"index": 1,
+"seed": 100001,
+"success": false,
+"failure_class": "ego rear-ends its leader",
+"failure_step": 10,
+"failure_time": 2.2,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-3.0-001.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-3.0-002",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-3.0",
+"index": 2,
+"seed": 100002,
+"success": false,
+"failure_class": "ego rear-ends its leader",
+"failure_step": 8,
+"failure_time": 1.8,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-3.0-002.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-3.0-007",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-3.0",
+"index": 7,
+"seed": 100007,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 2,
+"failure_time": 0.6,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-3.0-007.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-3.0-008",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-3.0",
+"index": 8,
+"seed": 100008,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 3,
+"failure_time": 0.8,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-3.0-008.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-3.0-011",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-3.0",
+"index": 11,
+"seed": 100011,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 2,
+"failure_time": 0.6,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-3.0-011.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-3.0-025",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-3.0",
+"index": 25,
+"seed": 100025,
+"success": false,
+"failure_class": "other",
+"failure_step": 12,
+"failure_time": 2.6,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-3.0-025.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-3.0-056",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-3.0",
+"index": 56,
+"seed": 100056,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 2,
+"failure_time": 0.6,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-3.0-056.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-3.0-063",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-3.0",
+"index": 63,
+"seed": 100063,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 2,
+"failure_time": 0.6,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-3.0-063.js"
+},
+{
+"key": "sumo-PPO_MLP_-lane-3-density-3.0-064",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-3.0",
+"index": 64,
+"seed": 100064,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 3,
+"failure_time": 0.8,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-3.0-064.js"
+},
+{
 "key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-000",
 "sim": "sumo",
 "method": "Rule (gap acceptance) + MPC",
@@ -10164,6 +10892,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-001.js"
 },
 {
+"key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-002",
+"sim": "sumo",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-3-density-1.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-002.js"
+},
+{
 "key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-003",
 "sim": "sumo",
 "method": "Rule (gap acceptance) + MPC",
@@ -10176,6 +10918,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-003.js"
+},
+{
+"key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-004",
+"sim": "sumo",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-3-density-1.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-004.js"
 },
 {
 "key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-1.0-007",
@@ -10836,6 +11592,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-SO-DM_System-lane-3-density-1.0-001.js"
 },
 {
+"key": "sumo-SO-DM_System-lane-3-density-1.0-002",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-3-density-1.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-3-density-1.0-002.js"
+},
+{
 "key": "sumo-SO-DM_System-lane-3-density-1.0-003",
 "sim": "sumo",
 "method": "SO-DM System",
@@ -10848,6 +11618,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/sumo-SO-DM_System-lane-3-density-1.0-003.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-3-density-1.0-004",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-3-density-1.0",
+"index": 4,
+"seed": 100004,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-3-density-1.0-004.js"
 },
 {
 "key": "sumo-SO-DM_System-lane-3-density-1.0-007",
