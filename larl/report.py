@@ -177,12 +177,15 @@ def robustness_cross_sim(tracks: pd.DataFrame, scenarios: list[str]) -> pd.DataF
 
 def robustness_figure(tracks: pd.DataFrame, scenarios: list[str], out: Path) -> Path | None:
     """``fig_robustness.png``: one heat map per simulator, methods × traffic (default first), cells
-    the S.R. [%] over ``scenarios`` with the change against the default traffic written in."""
+    the S.R. [%] over ``scenarios`` with the change against the default traffic written in; only the
+    methods run under a variant somewhere."""
     t = tracks[tracks["scenario"].isin(scenarios)]
-    if not (t["traffic"] != DEFAULT_TRAFFIC).any():
+    varied = t[t["traffic"] != DEFAULT_TRAFFIC]
+    if varied.empty:
         return None
-    sims = [s for s in dict.fromkeys(t["sim"]) if (t[t["sim"] == s]["traffic"] != DEFAULT_TRAFFIC).any()]
-    variants = [DEFAULT_TRAFFIC, *sorted(set(t["traffic"]) - {DEFAULT_TRAFFIC})]
+    t = t[t["method"].isin(set(varied["method"]))]
+    sims = list(dict.fromkeys(varied["sim"]))
+    variants = [DEFAULT_TRAFFIC, *sorted(set(varied["traffic"]))]
     methods = list(dict.fromkeys(t["method"]))
     fig, axes = plt.subplots(len(sims), 1, figsize=(max(7.0, 1.1 * len(variants) + 3),
                                                     0.6 * len(methods) * len(sims) + 1.5),
