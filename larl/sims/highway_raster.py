@@ -20,7 +20,10 @@ import numpy as np
 from larl.config import HIGHWAY_SPEED_LIMIT, LANE_WIDTH, SumoConfig
 from larl.state import TrafficState
 
+# no display: SDL's "offscreen" video driver, or it prints "XDG_RUNTIME_DIR is invalid" at start-up ("dummy"
+# would also be quiet, but highway-env's viewer then draws nothing)
 os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
 
 
 @dataclass(frozen=True)
