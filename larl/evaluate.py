@@ -431,7 +431,9 @@ def parse_args(argv: list[str] | None):
     parser.add_argument("--threads", type=int, default=0,
                         help="torch threads in all, shared by the workers, at least one each (default 0: torch's "
                              "default, one per core unless OMP_NUM_THREADS says otherwise)")
-    parser.add_argument("--batch", type=int, default=4, help="tracks a worker drives together (highway-env)")
+    parser.add_argument("--batch", type=int, default=4,
+                        help="tracks a worker drives together (highway-env); batched LLM calls pay off on a CPU "
+                             "with AMX, on AVX2 alone 1 is fastest (eval/results/bench_policy.md)")
     parser.add_argument("--backend", default="local", choices=("local", "ray"))
     parser.add_argument("--ray-address", default=None, help="an existing Ray cluster (default: start a local one)")
     parser.add_argument("--variant", type=Path, default=None,
