@@ -85,11 +85,12 @@ eval-safety:
 		$(PY) -m larl.safety_suite --sim $$s --decider $$d $$([ $$d = larl ] && echo --compile) || exit 1; done; done
 	$(PY) -m larl.report
 
-# every traffic variant in eval/variants/ on the challenging protocol: lane keep, the rule decider and LA-RL,
-# in SUMO and in highway-env where the variant applies (larl.robustness); ROBUSTNESS_DECIDERS to choose
-ROBUSTNESS_DECIDERS ?= keep rule larl
+# every traffic variant in eval/variants/ on the challenging protocol: lane keep, the rule decider, LA-RL and the
+# paper's baselines, in SUMO and in highway-env where the variant applies (larl.robustness); ROBUSTNESS_DECIDERS
+# to choose (e.g. "keep rule larl")
+ROBUSTNESS_DECIDERS ?=
 eval-robustness:
-	$(PY) -m larl.robustness --deciders $(ROBUSTNESS_DECIDERS) --workers $(EVAL_WORKERS) \
+	$(PY) -m larl.robustness $(if $(ROBUSTNESS_DECIDERS),--deciders $(ROBUSTNESS_DECIDERS),) --workers $(EVAL_WORKERS) \
 		$(if $(EVAL_TRACKS),--tracks $(EVAL_TRACKS),)
 	$(PY) -m larl.report
 

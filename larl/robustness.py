@@ -17,13 +17,20 @@ from pathlib import Path
 
 from larl.config import SIMULATORS
 from larl.deciders import DECIDERS, decider_info
+from larl.paper import TABLE_RESULTS
 from larl.paths import VARIANTS
 from larl.protocols import protocol_names
 from larl.variants import VariantError, load_variant
 
 
+def default_deciders() -> list[str]:
+    """LA-RL, the planner-only deciders and the paper's baselines (the other methods of its Table II)."""
+    baselines = [decider for decider, tag in TABLE_RESULTS if tag is None and decider != "larl"]
+    return ["keep", "rule", "larl", *dict.fromkeys(baselines)]
+
+
 def commands(variants: list[Path], deciders: list[str], sims: list[str], protocol: str, tracks: int | None,
-             workers: int) -> tuple[list[list[str]], list[str]]:
+             workers: int, threads: int = 0) -> tuple[list[list[str]], list[str]]:
     """The evaluation command lines to run, and a line per (variant, simulator) skipped and why."""
     runs, skipped = [], []
     for path in variants:
@@ -36,7 +43,7 @@ def commands(variants: list[Path], deciders: list[str], sims: list[str], protoco
                 continue
             for decider in deciders:
                 line = ["--sim", sim, "--decider", decider, "--protocol", protocol, "--variant", str(path),
-                        "--workers", str(workers)]
+                        "--workers", str(workers), "--threads", str(threads)]
                 line += ["--compile"] if decider_info(decider).llm else []
                 line += [] if tracks is None else ["--tracks", str(tracks)]
                 runs.append(line)
@@ -47,27 +54,36 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--variants", type=Path, nargs="*", default=None,
                         help=f"variant files (default: every {VARIANTS}/*.toml)")
-    parser.add_argument("--deciders", nargs="+", default=["keep", "rule", "larl"], help=f"of {', '.join(DECIDERS)}")
+    parser.add_argument("--deciders", nargs="+", default=default_deciders(),
+                        help=f"of {', '.join(DECIDERS)} (default: {' '.join(default_deciders())})")
     parser.add_argument("--sims", nargs="+", default=list(SIMULATORS), choices=SIMULATORS)
     parser.add_argument("--protocol", default="challenging")
     parser.add_argument("--tracks", type=int, default=None, help="only the first N tracks of each scenario")
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--threads", type=int, default=0, help="torch threads of each run (larl.evaluate --threads)")
     args = parser.parse_args(argv)
     unknown = [d for d in args.deciders if d not in DECIDERS]
     if unknown:
         parser.error(f"unknown decider {unknown[0]!r}; known: {', '.join(DECIDERS)}")
     if args.protocol not in protocol_names():
         parser.error(f"unknown protocol {args.protocol!r}; known: {', '.join(protocol_names())}")
+    for option, value, least in (("--tracks", args.tracks, 1), ("--workers", args.workers, 1),
+                                 ("--threads", args.threads, 0)):
+        if value is not None and value < least:
+            parser.error(f"{option} must be >= {least}, got {value}")
     variants = args.variants if args.variants else sorted(VARIANTS.glob("*.toml"))
     try:
-        runs, skipped = commands(variants, args.deciders, args.sims, args.protocol, args.tracks, args.workers)
+        runs, skipped = commands(variants, args.deciders, args.sims, args.protocol, args.tracks, args.workers,
+                                 args.threads)
     except VariantError as error:  # every file is checked before anything runs
         parser.error(str(error))
     for line in skipped:
         print(f"skipped: {line}")
     for k, line in enumerate(runs, start=1):
         print(f"[{k}/{len(runs)}] python -m larl.evaluate {' '.join(line)}", flush=True)
-        subprocess.run([sys.executable, "-m", "larl.evaluate", *line], check=True)
+        status = subprocess.run([sys.executable, "-m", "larl.evaluate", *line]).returncode
+        if status:  # each run keeps its finished tracks: the same command resumes
+            sys.exit(f"error: run {k} of {len(runs)} stopped (exit status {status}); rerun to resume where it stopped")
 
 
 if __name__ == "__main__":

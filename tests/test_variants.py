@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from larl.config import get_scenario
+from larl.deciders import DECIDERS
 from larl.env import LARLEnv
 from larl.evaluate import main as evaluate
 from larl.paths import VARIANTS
@@ -193,8 +194,10 @@ def test_a_varied_run_records_its_variant_and_cannot_pass_for_a_default_one(tmp_
 
 def test_robustness_runs_skip_what_a_simulator_cannot_express_and_report_the_paired_change(tmp_path):
     from larl.report import build
-    from larl.robustness import commands
+    from larl.robustness import commands, default_deciders
 
+    paper_baselines = {"dqn-mlp", "dqn-cnn", "ppo-mlp", "ppo-attention", "so-dm", "drb-fsm"}
+    assert {"keep", "rule", "larl"} | paper_baselines <= set(default_deciders()) <= set(DECIDERS)
     files = [VARIANTS / "imperfect-drivers.toml", VARIANTS / "narrow-lanes.toml"]
     runs, skipped = commands(files, ["keep", "larl"], ["sumo", "highway"], "challenging", 1, 2)
     assert len(runs) == 6 and skipped == [s for s in skipped if s.startswith("imperfect-drivers in highway")]
@@ -210,6 +213,17 @@ def test_robustness_runs_skip_what_a_simulator_cannot_express_and_report_the_pai
     assert "narrow-lanes" in table and table.count("\n") == 3  # header + one row per simulator
     assert (tmp_path / "report" / "fig_robustness.png").stat().st_size > 5_000
     assert any("| Lane keep + MPC | 2 |" in line for line in lines if "Paired" not in line)  # default tables intact
+
+
+@pytest.mark.parametrize("argv", [["--workers", "0"], ["--tracks", "0"], ["--threads", "-1"],
+                                  ["--deciders", "nope"], ["--variants", "missing.toml"]])
+def test_robustness_refuses_bad_options_before_any_run(argv, capsys):
+    from larl.robustness import main
+
+    with pytest.raises(SystemExit) as stop:
+        main(argv)
+    printed = capsys.readouterr()
+    assert stop.value.code == 2 and "error:" in printed.err and "python -m larl.evaluate" not in printed.out
 
 
 def test_the_env_passes_a_simulators_own_settings():
