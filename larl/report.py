@@ -57,7 +57,7 @@ from larl.deciders import REGISTRY, decider_label  # noqa: E402
 from larl.evaluate import RUNS, read_run  # noqa: E402
 from larl.metrics import METRICS_VERSION, REVERSAL_WINDOW, summarise_tracks  # noqa: E402
 from larl.paper import OTHER_EFFICIENCY, OTHER_SUCCESS, TABLE_RESULTS  # noqa: E402
-from larl.paths import README, ROOT  # noqa: E402
+from larl.paths import README, ROOT, VARIANTS  # noqa: E402
 from larl.protocols import get_protocol  # noqa: E402
 from larl.readme import splice  # noqa: E402
 from larl.safety_suite import SAFETY_DIR  # noqa: E402
@@ -66,6 +66,7 @@ from larl.site import build_site, site_size  # noqa: E402
 from larl.stats import mcnemar_exact, paired_difference  # noqa: E402
 from larl.tables import markdown_table, metric_cells, round_mean, success_rate_cell  # noqa: E402
 from larl.taxonomy import CLASSES  # noqa: E402
+from larl.variants import VariantError, load_variant  # noqa: E402
 
 REPORT = RUNS.parent / "report"
 DEFAULT_TRAFFIC = "default"  # the traffic column of runs without a traffic variant
@@ -175,10 +176,24 @@ def robustness_cross_sim(tracks: pd.DataFrame, scenarios: list[str]) -> pd.DataF
     return pd.DataFrame(rows)
 
 
+def expressible(traffic: str, sim: str) -> bool:
+    """Whether simulator ``sim`` can run the traffic variant named ``traffic`` (its committed file's
+    verdict; True for the default traffic and for a variant without a committed file)."""
+    path = VARIANTS / f"{traffic}.toml"
+    if traffic == DEFAULT_TRAFFIC or not path.exists():
+        return True
+    try:
+        load_variant(path).check_simulator(sim)
+    except VariantError:
+        return False
+    return True
+
+
 def robustness_figure(tracks: pd.DataFrame, scenarios: list[str], out: Path) -> Path | None:
     """``fig_robustness.png``: one heat map per simulator, methods × traffic (default first), cells
-    the S.R. [%] over ``scenarios`` with the change against the default traffic written in; only the
-    methods run under a variant somewhere."""
+    the S.R. [%] over ``scenarios`` with the change against the default traffic written in, "n/a"
+    where the simulator cannot express the variant (an empty cell: not run yet); only the methods
+    run under a variant somewhere."""
     t = tracks[tracks["scenario"].isin(scenarios)]
     varied = t[t["traffic"] != DEFAULT_TRAFFIC]
     if varied.empty:
@@ -198,9 +213,12 @@ def robustness_figure(tracks: pd.DataFrame, scenarios: list[str], out: Path) -> 
             if not np.isnan(grid[i, j]):
                 change = "" if j == 0 or np.isnan(grid[i, 0]) else f"\n{grid[i, j] - grid[i, 0]:+.0f}"
                 ax.text(j, i, f"{grid[i, j]:.0f}{change}", ha="center", va="center", fontsize=7)
+            elif not expressible(variants[j], sim):
+                ax.text(j, i, "n/a", ha="center", va="center", fontsize=7, color="grey")
         ax.set_xticks(range(len(variants)), variants, rotation=35, ha="right", fontsize=7)
         ax.set_yticks(range(len(methods)), methods, fontsize=7)
-        ax.set_title(f"{sim}: S.R. [%] on the challenging settings (below: change vs default traffic)", fontsize=8)
+        ax.set_title(f"{sim}: S.R. [%] on the challenging settings (below: change vs default traffic; "
+                     f"n/a: {sim} cannot express the variant)", fontsize=8)
     fig.tight_layout()
     path = out / "fig_robustness.png"
     fig.savefig(path, dpi=120)

@@ -215,6 +215,14 @@ def test_robustness_runs_skip_what_a_simulator_cannot_express_and_report_the_pai
     assert any("| Lane keep + MPC | 2 |" in line for line in lines if "Paired" not in line)  # default tables intact
 
 
+def test_the_robustness_figure_tells_a_variant_a_simulator_cannot_express_from_one_not_run():
+    from larl.report import expressible
+
+    assert not expressible("imperfect-drivers", "highway")  # SUMO's Krauss σ only
+    assert expressible("imperfect-drivers", "sumo") and expressible("narrow-lanes", "highway")
+    assert expressible("default", "highway") and expressible("a-variant-without-a-file", "sumo")
+
+
 @pytest.mark.parametrize("argv", [["--workers", "0"], ["--tracks", "0"], ["--threads", "-1"],
                                   ["--deciders", "nope"], ["--variants", "missing.toml"]])
 def test_robustness_refuses_bad_options_before_any_run(argv, capsys):
