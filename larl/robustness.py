@@ -11,6 +11,7 @@ field that stops it. ``make report`` turns the runs into the robustness table an
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -21,6 +22,13 @@ from larl.paper import TABLE_RESULTS
 from larl.paths import VARIANTS
 from larl.protocols import protocol_names
 from larl.variants import VariantError, load_variant
+
+
+def shown(path: Path) -> str:
+    """``path`` as the command line (and so a run's ``summary.md``) shows it: relative to the working
+    directory when it lies beneath it (the committed variants, run from the checkout), else as given."""
+    relative = os.path.relpath(path)
+    return path.as_posix() if relative.startswith("..") else Path(relative).as_posix()
 
 
 def default_deciders() -> list[str]:
@@ -42,7 +50,7 @@ def commands(variants: list[Path], deciders: list[str], sims: list[str], protoco
                 skipped.append(f"{variant.name} in {sim}: {error}")
                 continue
             for decider in deciders:
-                line = ["--sim", sim, "--decider", decider, "--protocol", protocol, "--variant", str(path),
+                line = ["--sim", sim, "--decider", decider, "--protocol", protocol, "--variant", shown(path),
                         "--workers", str(workers), "--threads", str(threads)]
                 line += ["--compile"] if decider_info(decider).llm else []
                 line += [] if tracks is None else ["--tracks", str(tracks)]

@@ -192,7 +192,7 @@ def test_a_varied_run_records_its_variant_and_cannot_pass_for_a_default_one(tmp_
     assert math.isclose(json.loads((out / "config.json").read_text())["traffic_variant"]["road"]["lane_width"], 3.25)
 
 
-def test_robustness_runs_skip_what_a_simulator_cannot_express_and_report_the_paired_change(tmp_path):
+def test_robustness_runs_skip_what_a_simulator_cannot_express_and_report_the_paired_change(tmp_path, monkeypatch):
     from larl.report import build
     from larl.robustness import commands, default_deciders
 
@@ -201,6 +201,10 @@ def test_robustness_runs_skip_what_a_simulator_cannot_express_and_report_the_pai
     files = [VARIANTS / "imperfect-drivers.toml", VARIANTS / "narrow-lanes.toml"]
     runs, skipped = commands(files, ["keep", "larl"], ["sumo", "highway"], "challenging", 1, 2)
     assert len(runs) == 6 and skipped == [s for s in skipped if s.startswith("imperfect-drivers in highway")]
+    monkeypatch.chdir(VARIANTS.parent.parent)  # run from the checkout: the command (summary.md) names the file so
+    shown = {line[line.index("--variant") + 1] for line in commands(files, ["keep"], ["sumo"], "challenging", 1, 2)[0]}
+    assert shown == {"eval/variants/imperfect-drivers.toml", "eval/variants/narrow-lanes.toml"}
+    monkeypatch.undo()
     assert all(("--compile" in line) == ("larl" in line) for line in runs)
 
     out = tmp_path / "runs"
