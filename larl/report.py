@@ -208,12 +208,13 @@ def robustness_figure(tracks: pd.DataFrame, scenarios: list[str], out: Path) -> 
     for ax, sim in zip(axes[:, 0], sims, strict=True):
         rates = t[t["sim"] == sim].groupby(["method", "traffic"])["success"].mean().mul(100)
         grid = np.array([[rates.get((m, v), np.nan) for v in variants] for m in methods])
+        runnable = [expressible(v, sim) for v in variants]  # each variant's file read once per simulator
         ax.imshow(grid, cmap="RdYlGn", vmin=0, vmax=100, aspect="auto")
         for i, j in np.ndindex(grid.shape):
             if not np.isnan(grid[i, j]):
                 change = "" if j == 0 or np.isnan(grid[i, 0]) else f"\n{grid[i, j] - grid[i, 0]:+.0f}"
                 ax.text(j, i, f"{grid[i, j]:.0f}{change}", ha="center", va="center", fontsize=7)
-            elif not expressible(variants[j], sim):
+            elif not runnable[j]:
                 ax.text(j, i, "n/a", ha="center", va="center", fontsize=7, color="grey")
         ax.set_xticks(range(len(variants)), variants, rotation=35, ha="right", fontsize=7)
         ax.set_yticks(range(len(methods)), methods, fontsize=7)

@@ -62,8 +62,9 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--variants", type=Path, nargs="*", default=None,
                         help=f"variant files (default: every {VARIANTS}/*.toml)")
-    parser.add_argument("--deciders", nargs="+", default=default_deciders(),
-                        help=f"of {', '.join(DECIDERS)} (default: {' '.join(default_deciders())})")
+    defaults = default_deciders()
+    parser.add_argument("--deciders", nargs="+", default=defaults,
+                        help=f"of {', '.join(DECIDERS)} (default: {' '.join(defaults)})")
     parser.add_argument("--sims", nargs="+", default=list(SIMULATORS), choices=SIMULATORS)
     parser.add_argument("--protocol", default="challenging")
     parser.add_argument("--tracks", type=int, default=None, help="only the first N tracks of each scenario")
