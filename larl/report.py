@@ -66,7 +66,7 @@ from larl.site import build_site, site_size  # noqa: E402
 from larl.stats import mcnemar_exact, paired_difference  # noqa: E402
 from larl.tables import markdown_table, metric_cells, round_mean, success_rate_cell  # noqa: E402
 from larl.taxonomy import CLASSES  # noqa: E402
-from larl.variants import VariantError, load_variant  # noqa: E402
+from larl.variants import load_variant  # noqa: E402
 
 REPORT = RUNS.parent / "report"
 DEFAULT_TRAFFIC = "default"  # the traffic column of runs without a traffic variant
@@ -182,11 +182,7 @@ def expressible(traffic: str, sim: str) -> bool:
     path = VARIANTS / f"{traffic}.toml"
     if traffic == DEFAULT_TRAFFIC or not path.exists():
         return True
-    try:
-        load_variant(path).check_simulator(sim)
-    except VariantError:
-        return False
-    return True
+    return load_variant(path).unsupported_in(sim) is None
 
 
 def robustness_figure(tracks: pd.DataFrame, scenarios: list[str], out: Path) -> Path | None:

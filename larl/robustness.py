@@ -44,9 +44,7 @@ def commands(variants: list[Path], deciders: list[str], sims: list[str], protoco
     for path in variants:
         variant = load_variant(path)
         for sim in sims:
-            try:
-                variant.check_simulator(sim)
-            except VariantError as error:
+            if (error := variant.unsupported_in(sim)) is not None:
                 skipped.append(f"{variant.name} in {sim}: {error}")
                 continue
             for decider in deciders:

@@ -148,14 +148,20 @@ class TrafficVariant:
         """Whether any background vehicle differs from the default 5 × 2 m car."""
         return any((t.length, t.width) != (VEHICLE_LENGTH, VEHICLE_WIDTH) for t in self.vehicle_types)
 
-    def check_simulator(self, sim: str) -> None:
-        """A :class:`VariantError` naming the field that simulator ``sim`` cannot express."""
+    def unsupported_in(self, sim: str) -> VariantError | None:
+        """The error naming the field that simulator ``sim`` cannot express; None if it can run the variant."""
         other = {"highway": "sumo", "sumo": "highway"}.get(sim)
         if other is None:
-            raise self._error("simulator", f"unknown simulator {sim!r}")
+            return self._error("simulator", f"unknown simulator {sim!r}")
         if getattr(self, other) is not None and getattr(self, sim) is None:
-            raise self._error(f"drivers.{other}", f"sets {other}'s driver models only; the {sim} simulator cannot "
-                                                  f"express them (add a [drivers.{sim}] section to run it there)")
+            return self._error(f"drivers.{other}", f"sets {other}'s driver models only; the {sim} simulator cannot "
+                                                   f"express them (add a [drivers.{sim}] section to run it there)")
+        return None
+
+    def check_simulator(self, sim: str) -> None:
+        """Raise :meth:`unsupported_in`'s error, if any."""
+        if (error := self.unsupported_in(sim)) is not None:
+            raise error
 
     def check_scenario(self, sim: str, lane_width: float) -> None:
         """What an adapter checks before it builds anything: ``sim`` can express the variant, and the

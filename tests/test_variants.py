@@ -76,6 +76,8 @@ def test_bad_files_name_the_field_and_the_file(tmp_path, text, message):
 def test_a_variant_runs_only_where_it_can_be_expressed(tmp_path, capsys):
     sumo_only = TrafficVariant("sumo-only", sumo=SumoDrivers("Krauss", sigma=0.5))
     sumo_only.check_simulator("sumo")
+    assert sumo_only.unsupported_in("sumo") is None
+    assert "unknown simulator 'carla'" in str(sumo_only.unsupported_in("carla"))
     with pytest.raises(VariantError, match="drivers.sumo: sets sumo's driver models only"):
         sumo_only.check_simulator("highway")
     with pytest.raises(SystemExit):
