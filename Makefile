@@ -10,7 +10,8 @@ PIP := $(PY) -m pip
 	eval-ablation eval-safety eval-robustness eval-larl eval-larl-seeds report train-three-lane train-challenging train-simple-reward train-baselines eval-baselines ship-checkpoints reward-ranking \
 	train-plus-three-lane train-plus-challenging eval-larl-plus \
 	train-legal-three-lane train-legal-challenging eval-larl-legal train-commit-three-lane train-commit-challenging eval-larl-commit \
-	train-1hz-three-lane train-1hz-challenging eval-larl-1hz
+	train-1hz-three-lane train-1hz-challenging eval-larl-1hz train-1hz-long-three-lane train-1hz-long-challenging \
+	eval-larl-1hz-long
 
 setup:
 	$(PYTHON) -m venv $(VENV)
@@ -126,9 +127,13 @@ train-legal-three-lane train-legal-challenging: train-legal-%:
 train-commit-three-lane train-commit-challenging: train-commit-%:
 	$(call train_method,larl-commit,$*)
 # LA-RL 1 Hz (larl-1hz: LA-RL+ commit deciding once a second, γ = 0.8), SLOW_DECISION_TIMESTEPS decisions
-train-1hz-three-lane train-1hz-challenging: STEPS = $(shell $(PY) -c "from larl.config import SLOW_DECISION_TIMESTEPS as n; print(n)")
+# and LA-RL 1 Hz long (larl-1hz-long: the same with γ = SLOW_LONG_HORIZON_GAMMA, a 10-s horizon)
+SLOW_TRAININGS = train-1hz-three-lane train-1hz-challenging train-1hz-long-three-lane train-1hz-long-challenging
+$(SLOW_TRAININGS): STEPS = $(shell $(PY) -c "from larl.config import SLOW_DECISION_TIMESTEPS as n; print(n)")
 train-1hz-three-lane train-1hz-challenging: train-1hz-%:
 	$(call train_method,larl-1hz,$*)
+train-1hz-long-three-lane train-1hz-long-challenging: train-1hz-long-%:
+	$(call train_method,larl-1hz-long,$*)
 
 # the simple-reward ablation (Table III): LA-RL trained with highway-env's reward on the challenging mix
 train-simple-reward:
@@ -171,12 +176,13 @@ ship-checkpoints:
 	$(call ship_method,larl-legal,train-legal)
 	$(call ship_method,larl-commit,train-commit)
 	$(call ship_method,larl-1hz,train-1hz)
+	$(call ship_method,larl-1hz-long,train-1hz-long)
 	$(PY) -m larl.ship runs/challenging__larl-simple-reward__seed0 eval/checkpoints/larl-simple-reward-challenging --replace
 
 # each protocol's shipped checkpoint (LA-RL's, or a named configuration's) on its protocol in both simulators; training seeds 1
 # and 2 in highway-env (eval-larl-seeds: their shipped files, eval/checkpoints/<METHOD>-<protocol>-seed<N>; METHOD=larl,
 # or a named configuration: make eval-larl-seeds METHOD=larl-1hz)
-eval-larl eval-larl-plus eval-larl-legal eval-larl-commit eval-larl-1hz: eval-%:
+eval-larl eval-larl-plus eval-larl-legal eval-larl-commit eval-larl-1hz eval-larl-1hz-long: eval-%:
 	for s in highway sumo; do for p in $(PROTOCOLS); do $(EVAL) --decider $* --compile --sim $$s --protocol $$p \
 		|| exit 1; done; done
 	$(PY) -m larl.report

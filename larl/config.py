@@ -223,7 +223,7 @@ class SumoConfig:
 @dataclass(frozen=True)
 class RewardConfig:
     v_thre: float = 20.0  # v_thre: threshold velocity [m/s]
-    v_max: float = 30.0  # v_max: maximum velocity on the highway [m/s]
+    v_max: float = HIGHWAY_SPEED_LIMIT  # v_max: maximum velocity on the highway [m/s] (30)
     r_exp: float = 0.4  # r_exp: exploration reward for a legal lane change (paid when it starts)
     # [choice] "lane changes too frequent that cause lateral oscillation" (Section IV-A) earn −r_exp: a
     # change that starts less than this [s] after the previous lateral move started (and every abort).
@@ -310,7 +310,7 @@ class PlannerConfig:
     # longitudinal barrier (a changing vehicle counts in both lanes it straddles).
     cut_in_horizon: float = 1.0  # [s]
     v_min: float = 0.0  # speed limits [m/s]
-    v_max: float = 30.0
+    v_max: float = HIGHWAY_SPEED_LIMIT
     v_ref: float = HIGHWAY_SPEED_LIMIT  # reference speed [m/s]
     # [choice] yaw limit (part of X): 0.1 rad ≈ 3 m/s lateral speed at 30 m/s, a brisk but
     # ordinary lane change; widened per solve to |ψ_0| when the ego already exceeds it.
@@ -403,6 +403,12 @@ LONG_HORIZON_GAMMA = round(PPOConfig.gamma ** CONTROL_STEP, 3)
 # baselines, larl.baselines).
 SLOW_DECISION_PERIOD = round(1.0 / CONTROL_STEP)  # control steps per decision (1 s)
 SLOW_DECISION_TIMESTEPS = round(40_000 * CONTROL_STEP)  # decisions in training (make train-1hz-<protocol>)
+# [choice] LA-RL 1 Hz long (beyond the paper, ``larl-1hz-long``): LA-RL 1 Hz with a 10-s horizon, γ = 0.9 per 1-s
+# decision. A change costs at once (~2.5 s in transit, the lateral TTC terms, −r_exp when too frequent) and pays
+# once the ego has sped up behind the new lane's leader, ~3-5 s after the change at the planner's ~1-2 m/s²: γ = 0.8
+# weighs that pay-off (5-10 s away) by 0.8^5..0.8^10 = 0.33..0.11, γ = 0.9 by 0.59..0.35. At γ = 0.8 two of the three
+# training seeds learned to keep their lane (0.49 and 0.13 changes per 60-s track at low density; seed 0: 1.82).
+SLOW_LONG_HORIZON_GAMMA = 0.9
 # A decision's reward over its control steps (larl.decision_period.DecisionPeriodEnv): "sum", LA-RL's (the paper's
 # reward is defined per 0.2-s step, so a 1-s decision earns its five steps'), or "last", the reward of the state
 # the decision led to, as highway-env's AbstractEnv.step computes it once per decision (the RL baselines').

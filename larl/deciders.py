@@ -48,6 +48,7 @@ from larl.config import (
     ACTION_RIGHT,
     LONG_HORIZON_GAMMA,
     SLOW_DECISION_PERIOD,
+    SLOW_LONG_HORIZON_GAMMA,
     PPOConfig,
     RuleConfig,
 )
@@ -225,6 +226,8 @@ def _baseline_info(label: str, algo: str) -> DeciderInfo:
 PAPER_POLICY = {"prompt": "paper", "legal_only": False, "commit_changes": False, "warm_start": "", "decision_period": 1}
 LEGAL_POLICY = {"gamma": LONG_HORIZON_GAMMA, "prompt": "informed", "legal_only": True, "warm_start": "",
                 "decision_period": 1}
+# LA-RL+ commit deciding once a second (the 1-Hz configurations set their own γ)
+SLOW_POLICY = {**LEGAL_POLICY, "commit_changes": True, "decision_period": SLOW_DECISION_PERIOD}
 REGISTRY: dict[str, DeciderInfo] = {
     "larl": DeciderInfo("LA-RL", _policy, checkpoint=True, llm=True, algo="ppo-llm", trainer=_llm_trainer,
                         training={"gamma": PPOConfig.gamma, **PAPER_POLICY}),
@@ -239,8 +242,11 @@ REGISTRY: dict[str, DeciderInfo] = {
                                training={**LEGAL_POLICY, "commit_changes": True}),
     "larl-1hz": DeciderInfo("LA-RL 1 Hz (decisions every 1 s, γ = 0.8, informed prompt, no aborts)", _policy,
                             checkpoint=True, llm=True, algo="ppo-llm", trainer=_llm_trainer,
-                            training={**LEGAL_POLICY, "gamma": PPOConfig.gamma, "commit_changes": True,
-                                      "decision_period": SLOW_DECISION_PERIOD}),
+                            training={**SLOW_POLICY, "gamma": PPOConfig.gamma}),
+    "larl-1hz-long": DeciderInfo(f"LA-RL 1 Hz long (decisions every 1 s, γ = {SLOW_LONG_HORIZON_GAMMA:g}, "
+                                 "informed prompt, no aborts)", _policy, checkpoint=True, llm=True, algo="ppo-llm",
+                                 trainer=_llm_trainer,
+                                 training={**SLOW_POLICY, "gamma": SLOW_LONG_HORIZON_GAMMA}),
     "keep": DeciderInfo("Lane keep + MPC", lambda *_: KeepDecider()),
     "rule": DeciderInfo("Rule (gap acceptance) + MPC", lambda *_: RuleDecider()),
     "so-dm": DeciderInfo("SO-DM System", _so_dm, planner="hard"),

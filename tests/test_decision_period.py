@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT, SLOW_DECISION_PERIOD, PPOConfig
+from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT, SLOW_DECISION_PERIOD, SLOW_LONG_HORIZON_GAMMA, PPOConfig
 from larl.deciders import check_decider_checkpoint, decided_rows, make_decider
 from larl.decision_period import DecisionPeriodEnv, PeriodicDecider
 from larl.env import LARLEnv, spaces
@@ -121,6 +121,8 @@ def test_larl_1hz_trains_on_decisions_and_drives_with_them(tmp_path):
     assert isinstance(decider, PeriodicDecider) and decider.period == SLOW_DECISION_PERIOD
     with pytest.raises(ValueError, match="was trained with gamma = 0.8; the larl-commit decider"):
         check_decider_checkpoint("larl-commit", checkpoint)
+    with pytest.raises(ValueError, match=f"0.8; the larl-1hz-long decider .* gamma = {SLOW_LONG_HORIZON_GAMMA}"):
+        check_decider_checkpoint("larl-1hz-long", checkpoint)  # the 10-s horizon is another configuration
     evaluate(["--decider", "larl-1hz", "--checkpoint", str(checkpoint), "--scenario", "lane-3-density-1.0",
               "--tracks", "1", "--duration", "2", "--out", str(tmp_path / "eval")])
     (path,) = (tmp_path / "eval").glob("tracks/*/*.json.gz")
