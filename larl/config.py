@@ -402,7 +402,7 @@ LONG_HORIZON_GAMMA = round(PPOConfig.gamma ** CONTROL_STEP, 3)
 # 1 s is also highway-env's default policy_frequency, at which its reference scripts' agents decide (the RL
 # baselines, larl.baselines).
 SLOW_DECISION_PERIOD = round(1.0 / CONTROL_STEP)  # control steps per decision (1 s)
-SLOW_DECISION_TIMESTEPS = round(40_000 * CONTROL_STEP)  # decisions in training (make train-1hz-<protocol>)
+SLOW_DECISION_TIMESTEPS = round(40_000 * CONTROL_STEP)  # decisions in training (make train-1hz[-long]-<protocol>)
 # [choice] LA-RL 1 Hz long (beyond the paper, ``larl-1hz-long``): LA-RL 1 Hz with a 10-s horizon, γ = 0.9 per 1-s
 # decision. A change costs at once (~2.5 s in transit, the lateral TTC terms, −r_exp when too frequent) and pays
 # once the ego has sped up behind the new lane's leader, ~3-5 s after the change at the planner's ~1-2 m/s²: γ = 0.8

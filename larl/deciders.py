@@ -228,6 +228,15 @@ LEGAL_POLICY = {"gamma": LONG_HORIZON_GAMMA, "prompt": "informed", "legal_only":
                 "decision_period": 1}
 # LA-RL+ commit deciding once a second (the 1-Hz configurations set their own γ)
 SLOW_POLICY = {**LEGAL_POLICY, "commit_changes": True, "decision_period": SLOW_DECISION_PERIOD}
+
+
+def _slow_info(name: str, gamma: float) -> DeciderInfo:
+    """A 1-Hz configuration (``SLOW_POLICY``) named ``LA-RL 1 Hz<name>``, trained with discount ``gamma``."""
+    return DeciderInfo(f"LA-RL 1 Hz{name} (decisions every 1 s, γ = {gamma:g}, informed prompt, no aborts)", _policy,
+                       checkpoint=True, llm=True, algo="ppo-llm", trainer=_llm_trainer,
+                       training={**SLOW_POLICY, "gamma": gamma})
+
+
 REGISTRY: dict[str, DeciderInfo] = {
     "larl": DeciderInfo("LA-RL", _policy, checkpoint=True, llm=True, algo="ppo-llm", trainer=_llm_trainer,
                         training={"gamma": PPOConfig.gamma, **PAPER_POLICY}),
@@ -240,13 +249,8 @@ REGISTRY: dict[str, DeciderInfo] = {
     "larl-commit": DeciderInfo(f"LA-RL+ commit (γ = {LONG_HORIZON_GAMMA:g}, informed prompt, no aborts)", _policy,
                                checkpoint=True, llm=True, algo="ppo-llm", trainer=_llm_trainer,
                                training={**LEGAL_POLICY, "commit_changes": True}),
-    "larl-1hz": DeciderInfo("LA-RL 1 Hz (decisions every 1 s, γ = 0.8, informed prompt, no aborts)", _policy,
-                            checkpoint=True, llm=True, algo="ppo-llm", trainer=_llm_trainer,
-                            training={**SLOW_POLICY, "gamma": PPOConfig.gamma}),
-    "larl-1hz-long": DeciderInfo(f"LA-RL 1 Hz long (decisions every 1 s, γ = {SLOW_LONG_HORIZON_GAMMA:g}, "
-                                 "informed prompt, no aborts)", _policy, checkpoint=True, llm=True, algo="ppo-llm",
-                                 trainer=_llm_trainer,
-                                 training={**SLOW_POLICY, "gamma": SLOW_LONG_HORIZON_GAMMA}),
+    "larl-1hz": _slow_info("", PPOConfig.gamma),
+    "larl-1hz-long": _slow_info(" long", SLOW_LONG_HORIZON_GAMMA),
     "keep": DeciderInfo("Lane keep + MPC", lambda *_: KeepDecider()),
     "rule": DeciderInfo("Rule (gap acceptance) + MPC", lambda *_: RuleDecider()),
     "so-dm": DeciderInfo("SO-DM System", _so_dm, planner="hard"),
