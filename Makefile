@@ -11,7 +11,7 @@ PIP := $(PY) -m pip
 	train-plus-three-lane train-plus-challenging eval-larl-plus \
 	train-legal-three-lane train-legal-challenging eval-larl-legal train-commit-three-lane train-commit-challenging eval-larl-commit \
 	train-1hz-three-lane train-1hz-challenging eval-larl-1hz train-1hz-long-three-lane train-1hz-long-challenging \
-	eval-larl-1hz-long
+	eval-larl-1hz-long train-1hz-16k-three-lane train-1hz-16k-challenging eval-larl-1hz-16k
 
 setup:
 	$(PYTHON) -m venv $(VENV)
@@ -134,6 +134,15 @@ train-1hz-three-lane train-1hz-challenging: train-1hz-%:
 	$(call train_method,larl-1hz,$*)
 train-1hz-long-three-lane train-1hz-long-challenging: train-1hz-long-%:
 	$(call train_method,larl-1hz-long,$*)
+# LA-RL 1 Hz 16k (larl-1hz-16k): LA-RL 1 Hz's shipped checkpoint of the same seed (make train-1hz-<protocol>,
+# ship-checkpoints) trained on to SLOW_DOUBLE_BUDGET_TIMESTEPS decisions (with fresh Adam moments)
+train-1hz-16k-three-lane train-1hz-16k-challenging: train-1hz-16k-%:
+	run=runs/$*__larl-1hz-16k__seed$(SEED); src=eval/checkpoints/larl-1hz-$*$$([ $(SEED) = 0 ] || echo -seed$(SEED)); \
+	if [ ! -f $$run/checkpoints/last.pt ]; then [ -f $$src/checkpoints/last.pt ] || { echo "$$src: no LA-RL 1 Hz \
+	checkpoint of seed $(SEED) (make train-1hz-$* SEED=$(SEED), then ship-checkpoints)"; exit 1; }; \
+	mkdir -p $$run && cp -r $$src/. $$run/; fi; \
+	$(PY) -m larl.train --resume --out $$run --compile $(threads) \
+		--timesteps $$($(PY) -c "from larl.config import SLOW_DOUBLE_BUDGET_TIMESTEPS as n; print(n)")
 
 # the simple-reward ablation (Table III): LA-RL trained with highway-env's reward on the challenging mix
 train-simple-reward:
@@ -177,12 +186,13 @@ ship-checkpoints:
 	$(call ship_method,larl-commit,train-commit)
 	$(call ship_method,larl-1hz,train-1hz)
 	$(call ship_method,larl-1hz-long,train-1hz-long)
+	$(call ship_method,larl-1hz-16k,train-1hz-16k)
 	$(PY) -m larl.ship runs/challenging__larl-simple-reward__seed0 eval/checkpoints/larl-simple-reward-challenging --replace
 
 # each protocol's shipped checkpoint (LA-RL's, or a named configuration's) on its protocol in both simulators; training seeds 1
 # and 2 in highway-env (eval-larl-seeds: their shipped files, eval/checkpoints/<METHOD>-<protocol>-seed<N>; METHOD=larl,
 # or a named configuration: make eval-larl-seeds METHOD=larl-1hz)
-eval-larl eval-larl-plus eval-larl-legal eval-larl-commit eval-larl-1hz eval-larl-1hz-long: eval-%:
+eval-larl eval-larl-plus eval-larl-legal eval-larl-commit eval-larl-1hz eval-larl-1hz-long eval-larl-1hz-16k: eval-%:
 	for s in highway sumo; do for p in $(PROTOCOLS); do $(EVAL) --decider $* --compile --sim $$s --protocol $$p \
 		|| exit 1; done; done
 	$(PY) -m larl.report

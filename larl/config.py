@@ -409,6 +409,11 @@ SLOW_DECISION_TIMESTEPS = round(40_000 * CONTROL_STEP)  # decisions in training 
 # weighs that pay-off (5-10 s away) by 0.8^5..0.8^10 = 0.33..0.11, γ = 0.9 by 0.59..0.35. At γ = 0.8 two of the three
 # training seeds learned to keep their lane (0.49 and 0.13 changes per 60-s track at low density; seed 0: 1.82).
 SLOW_LONG_HORIZON_GAMMA = 0.9
+# [choice] LA-RL 1 Hz 16k (beyond the paper, ``larl-1hz-16k``): LA-RL 1 Hz trained for twice its decisions. Its
+# --timesteps SLOW_DECISION_TIMESTEPS train whole 256-decision rollouts, 8,192 decisions; seed 0's changes per track
+# were still rising at the end (progress.csv). make train-1hz-16k-<protocol> continues LA-RL 1 Hz's shipped checkpoint
+# of the same seed for 8,192 decisions more (Adam's moments restart: a shipped checkpoint holds none).
+SLOW_DOUBLE_BUDGET_TIMESTEPS = 2 * 8_192  # decisions in training
 # A decision's reward over its control steps (larl.decision_period.DecisionPeriodEnv): "sum", LA-RL's (the paper's
 # reward is defined per 0.2-s step, so a 1-s decision earns its five steps'), or "last", the reward of the state
 # the decision led to, as highway-env's AbstractEnv.step computes it once per decision (the RL baselines').

@@ -18,6 +18,8 @@ and the checkpoint checks use):
   abort never cuts a change short in training;
 - ``larl-1hz``: LA-RL+ commit deciding once a second (``decision_period``: lane keep in the planner steps
   between, :mod:`larl.decision_period`) with the paper's γ = 0.8, the 5-s horizon at that rate;
+- ``larl-1hz-long``: LA-RL 1 Hz with γ = ``SLOW_LONG_HORIZON_GAMMA``, a 10-s horizon;
+- ``larl-1hz-16k``: LA-RL 1 Hz trained for ``SLOW_DOUBLE_BUDGET_TIMESTEPS`` decisions, twice its budget;
 - ``keep``: always lane keep (the planner alone, car-following);
 - ``rule``: a gap-acceptance overtaking rule — when the leader in the ego's lane is within
   ``RuleConfig.lookahead`` and slower than the ego, change to the adjacent lane (left first) whose
@@ -48,6 +50,7 @@ from larl.config import (
     ACTION_RIGHT,
     LONG_HORIZON_GAMMA,
     SLOW_DECISION_PERIOD,
+    SLOW_DOUBLE_BUDGET_TIMESTEPS,
     SLOW_LONG_HORIZON_GAMMA,
     PPOConfig,
     RuleConfig,
@@ -230,11 +233,14 @@ LEGAL_POLICY = {"gamma": LONG_HORIZON_GAMMA, "prompt": "informed", "legal_only":
 SLOW_POLICY = {**LEGAL_POLICY, "commit_changes": True, "decision_period": SLOW_DECISION_PERIOD}
 
 
-def _slow_info(name: str, gamma: float) -> DeciderInfo:
-    """A 1-Hz configuration (``SLOW_POLICY``) named ``LA-RL 1 Hz<name>``, trained with discount ``gamma``."""
-    return DeciderInfo(f"LA-RL 1 Hz{name} (decisions every 1 s, γ = {gamma:g}, informed prompt, no aborts)", _policy,
-                       checkpoint=True, llm=True, algo="ppo-llm", trainer=_llm_trainer,
-                       training={**SLOW_POLICY, "gamma": gamma})
+def _slow_info(name: str, gamma: float, timesteps: int | None = None) -> DeciderInfo:
+    """A 1-Hz configuration (``SLOW_POLICY``) named ``LA-RL 1 Hz<name>``, trained with discount ``gamma`` and,
+    where given, for ``timesteps`` decisions (a part of its definition then)."""
+    budget = {} if timesteps is None else {"timesteps": timesteps}
+    label = f"decisions every 1 s, γ = {gamma:g}, informed prompt, no aborts" + (
+        f", {timesteps:,} decisions" if budget else "")
+    return DeciderInfo(f"LA-RL 1 Hz{name} ({label})", _policy, checkpoint=True, llm=True, algo="ppo-llm",
+                       trainer=_llm_trainer, training={**SLOW_POLICY, "gamma": gamma, **budget})
 
 
 REGISTRY: dict[str, DeciderInfo] = {
@@ -251,6 +257,7 @@ REGISTRY: dict[str, DeciderInfo] = {
                                training={**LEGAL_POLICY, "commit_changes": True}),
     "larl-1hz": _slow_info("", PPOConfig.gamma),
     "larl-1hz-long": _slow_info(" long", SLOW_LONG_HORIZON_GAMMA),
+    "larl-1hz-16k": _slow_info(" 16k", PPOConfig.gamma, SLOW_DOUBLE_BUDGET_TIMESTEPS),
     "keep": DeciderInfo("Lane keep + MPC", lambda *_: KeepDecider()),
     "rule": DeciderInfo("Rule (gap acceptance) + MPC", lambda *_: RuleDecider()),
     "so-dm": DeciderInfo("SO-DM System", _so_dm, planner="hard"),

@@ -6,7 +6,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT, SLOW_DECISION_PERIOD, SLOW_LONG_HORIZON_GAMMA, PPOConfig
+from larl.config import (
+    ACTION_KEEP,
+    ACTION_LEFT,
+    ACTION_RIGHT,
+    SLOW_DECISION_PERIOD,
+    SLOW_DOUBLE_BUDGET_TIMESTEPS,
+    SLOW_LONG_HORIZON_GAMMA,
+    PPOConfig,
+)
 from larl.deciders import check_decider_checkpoint, decided_rows, make_decider
 from larl.decision_period import DecisionPeriodEnv, PeriodicDecider
 from larl.env import LARLEnv, spaces
@@ -91,6 +99,7 @@ def test_a_periodic_decider_asks_each_episode_every_period_th_step():
     (["--decision-period", "0"], "--decision-period must be >= 1"),
     (["--algo", "dqn-mlp", "--decision-period", "5"], "--decision-period does not apply to dqn-mlp"),
     (["--method", "larl-1hz", "--decision-period", "2"], "--decision-period 2 contradicts --method larl-1hz"),
+    (["--method", "larl-1hz-16k", "--timesteps", "8000"], "--timesteps 8000 contradicts --method larl-1hz-16k"),
 ])
 def test_bad_decision_periods_are_one_error_line(argv, message, capsys):
     with pytest.raises(SystemExit):
@@ -111,6 +120,7 @@ def test_larl_1hz_trains_on_decisions_and_drives_with_them(tmp_path):
     args = parse_args(["--method", "larl-1hz"])
     assert (args.decision_period, args.gamma, args.legal_only, args.commit_changes, args.prompt) == \
         (SLOW_DECISION_PERIOD, PPOConfig.gamma, True, True, "informed")
+    assert parse_args(["--method", "larl-1hz-16k"]).timesteps == SLOW_DOUBLE_BUDGET_TIMESTEPS
     out = tmp_path / "run"
     train(["--method", "larl-1hz", "--scenario", "lane-3-density-1.0", "--vehicles-count", "4", "--duration", "4",
            "--timesteps", "8", "--n-steps", "8", "--n-epochs", "1", "--dtype", "float32", "--out", str(out)])
@@ -123,6 +133,8 @@ def test_larl_1hz_trains_on_decisions_and_drives_with_them(tmp_path):
         check_decider_checkpoint("larl-commit", checkpoint)
     with pytest.raises(ValueError, match=f"0.8; the larl-1hz-long decider .* gamma = {SLOW_LONG_HORIZON_GAMMA}"):
         check_decider_checkpoint("larl-1hz-long", checkpoint)  # the 10-s horizon is another configuration
+    with pytest.raises(ValueError, match=f"timesteps = 8; the larl-1hz-16k .* = {SLOW_DOUBLE_BUDGET_TIMESTEPS}"):
+        check_decider_checkpoint("larl-1hz-16k", checkpoint)  # so is twice the budget
     evaluate(["--decider", "larl-1hz", "--checkpoint", str(checkpoint), "--scenario", "lane-3-density-1.0",
               "--tracks", "1", "--duration", "2", "--out", str(tmp_path / "eval")])
     (path,) = (tmp_path / "eval").glob("tracks/*/*.json.gz")
