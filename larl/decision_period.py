@@ -25,6 +25,12 @@ import numpy as np
 from larl.config import ACTION_KEEP, DECISION_REWARDS
 
 
+def add_counts(totals: dict[str, float], values: dict[str, float]) -> None:
+    """Add each named value (a reward component, a count of lateral moves) to ``totals`` in place."""
+    for name, value in values.items():
+        totals[name] = totals.get(name, 0.0) + float(value)
+
+
 def decides_at(step: int, period: int) -> bool:
     """Whether the policy decides at control step ``step`` (0-based, within an episode) for ``period``."""
     return step % period == 0
@@ -40,7 +46,8 @@ def check_period(period: int) -> int:
 class DecisionPeriodEnv(gym.Wrapper):
     """One ``step`` = one decision: the action, then lane keep, for ``period`` control steps (fewer when
     the episode ends). Reward, and ``info["rewards"]`` per component: the steps' sum (``reward="sum"``) or
-    the last step's (``"last"``); ``info``: the last step's, ``unsolvable`` true when any step's QP was."""
+    the last step's (``"last"``); ``info``: the last step's, ``unsolvable`` true when any step's QP was,
+    ``lateral`` the steps' lateral moves summed (counts, whatever the reward)."""
 
     def __init__(self, env: gym.Env, period: int, reward: str = "sum") -> None:
         super().__init__(env)
@@ -49,19 +56,20 @@ class DecisionPeriodEnv(gym.Wrapper):
         self.period, self.summed = check_period(period), reward == "sum"
 
     def step(self, action):
-        total, sums, unsolvable = 0.0, {}, False
+        total, sums, moves, unsolvable = 0.0, {}, {}, False
         for step in range(self.period):
             observation, reward, terminated, truncated, info = self.env.step(action if decides_at(step, self.period)
                                                                              else ACTION_KEEP)
             if not self.summed:
                 total, sums = 0.0, {}
             total += reward
-            for name, value in info.get("rewards", {}).items():
-                sums[name] = sums.get(name, 0.0) + float(value)
+            add_counts(sums, info.get("rewards", {}))
+            add_counts(moves, info.get("lateral", {}))
             unsolvable |= bool(info.get("unsolvable", False))
             if terminated or truncated:
                 break
-        return observation, total, terminated, truncated, {**info, "rewards": sums, "unsolvable": unsolvable}
+        return observation, total, terminated, truncated, {**info, "rewards": sums, "lateral": moves,
+                                                           "unsolvable": unsolvable}
 
 
 class PeriodicDecider:

@@ -12,7 +12,8 @@ array encoding of the ``TrafficState`` (:func:`larl.state.encode`). Each step re
 and, at a collision, the partner's relative geometry (:mod:`larl.step_log`); wall-clock timings of
 the last step (planner, QP solve, simulator) are in ``env.last_timing``. Lane changes follow
 :mod:`larl.planner.reference` (lane keep continues a change, the opposite action aborts it, and
-the planner aborts it when the target lane is blocked).
+the planner aborts it when the target lane is blocked); ``info["lateral"]`` counts the step's lateral moves
+(:func:`lateral_moves`), which training logs per episode.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from larl.action_layers import ACTION_LAYERS
+from larl.action_layers import ACTION_LAYERS, Actuation
 from larl.config import EnvConfig, ObservationConfig, PlannerConfig, RewardConfig, get_planner_config, get_scenario
 from larl.reward import REWARD_CLASSES, Transition, longitudinal_gap_ttc
 from larl.scene import Scene
@@ -41,6 +42,13 @@ def spaces(max_vehicles: int = ObservationConfig.max_vehicles,
     size = observation_size(max_vehicles)
     n = len(ACTION_LAYERS[actions].names)
     return gym.spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64), gym.spaces.Discrete(n)
+
+
+def lateral_moves(act: Actuation, too_soon: bool) -> dict[str, int]:
+    """A step's lateral moves: a change started (and whether the reward found it ``too_soon`` after the previous
+    move: −r_exp), an abort of the change under way, and of those the planner's (a blocked target lane)."""
+    return {"started": int(act.started_change), "too_soon": int(too_soon), "aborted": int(act.aborted_change),
+            "planner_aborted": int(act.planner_aborted)}
 
 
 class LARLEnv(gym.Env):
@@ -137,7 +145,7 @@ class LARLEnv(gym.Env):
             "neighbours": neighbours(self.state),
             "collision_with": collision_geometry(self.state, result.collision_partner) if result.collision else None,
             "control_clipped": bool(result.info.get("control_clipped", False)),
-            "rewards": rewards, "plan": act.trajectory,
+            "rewards": rewards, "lateral": lateral_moves(act, self.reward.too_soon), "plan": act.trajectory,
         }
         self._prev_accel = act.control.acceleration
         terminated = bool(result.collision)

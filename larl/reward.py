@@ -88,7 +88,8 @@ class Transition:
 
 
 class ExplorationTerm:
-    """R_exploration over an episode: +r_exp when a lane change starts, −r_exp when it oscillates."""
+    """R_exploration over an episode: +r_exp when a lane change starts, −r_exp when it oscillates.
+    ``too_soon``: whether the last step's change started within ``min_change_interval`` of the previous move."""
 
     def __init__(self, config: RewardConfig) -> None:
         self.config = config
@@ -96,12 +97,14 @@ class ExplorationTerm:
 
     def reset(self) -> None:
         self._last_move = -math.inf  # [s] start of the last lateral move (a change or an abort)
+        self.too_soon = False
 
     def __call__(self, time: float, started_change: bool, aborted_change: bool) -> float:
         """The term for a step ending at ``time`` [s] (a change may start and be aborted in one step)."""
         value, r_exp = 0.0, self.config.r_exp
+        self.too_soon = started_change and time - self._last_move < self.config.min_change_interval
         if started_change:
-            value += -r_exp if time - self._last_move < self.config.min_change_interval else r_exp
+            value += -r_exp if self.too_soon else r_exp
             self._last_move = time
         if aborted_change:
             value -= r_exp
@@ -184,6 +187,11 @@ class LARLReward:
     def reset(self) -> None:
         self.exploration.reset()
 
+    @property
+    def too_soon(self) -> bool:
+        """Whether the last step's change started too soon after the previous lateral move (−r_exp)."""
+        return self.exploration.too_soon
+
     def __call__(self, t: Transition) -> tuple[dict[str, float], float]:
         exploration = self.exploration(t.state.time, t.started_change, t.aborted_change)
         components = larl_components(t.prev, t.state, t.collision, exploration, self.config, self.n_env, self.r_roi)
@@ -192,6 +200,8 @@ class LARLReward:
 
 class SimpleReward:
     """highway-env's default reward (the "simple reward" ablation)."""
+
+    too_soon = False  # no change is too soon for it
 
     def __init__(self, config: RewardConfig, scenario: ScenarioConfig, r_roi: float) -> None:
         self.config = config

@@ -5,8 +5,9 @@ Defaults are the paper's (Table I, Section V-A). ``--scenario`` takes one scenar
 (:mod:`larl.scenario_mix`). The run directory holds ``checkpoints/last.pt`` (written after every
 PPO update: θ_train + heads + optimizer + counters + config), ``progress.csv``
 (``progress.csv.N``: segments before each resume) and TensorBoard logs (``train/``, ``rollout/``,
-and ``rewards/<component>``: each reward component's sum per episode, mean of the last 20
-episodes), ``training_curve.png``, ``summary.md`` (with the components' shares) and
+``rewards/<component>``: each reward component's sum per episode, mean of the last 20 episodes, and
+``lateral/<move>``: lane changes started, too soon, aborted, per episode likewise), ``training_curve.png``,
+``summary.md`` (with the components' shares and the lateral moves) and
 ``command.txt``. ``--resume`` continues a run from its last checkpoint.
 """
 
@@ -31,6 +32,7 @@ from tqdm import tqdm
 from larl.checkpoint import load_checkpoint, save_checkpoint
 from larl.config import DECISION_REWARDS, PLANNER_VARIANTS, REWARDS, SIMULATORS
 from larl.deciders import decider_info, trained_differently
+from larl.decision_period import add_counts
 from larl.prompt import PROMPT_VARIANTS
 from larl.scenario_mix import parse_scenarios
 from larl.tables import markdown_table
@@ -43,6 +45,7 @@ from larl.warm_start import warm_start
 
 CHECKPOINT = Path("checkpoints") / "last.pt"
 SAVE_EVERY = 1000  # [steps] at most this far apart between checkpoints (PPO: after every update)
+EPISODE_SUMS = ("rewards", "lateral")  # the step infos' dicts summed per episode and logged as <group>/<name>
 
 
 def parse_args(argv: list[str] | None = None) -> TrainArgs:
@@ -149,7 +152,8 @@ class TrainCallback(BaseCallback):
         self.trainer: Trainer = trainer(args.algo)
         self.outcomes: deque[bool] = deque(maxlen=20)
         self.returns: deque[float] = deque(maxlen=20)
-        self.component_sums: deque[dict[str, float]] = deque(maxlen=20)  # per finished episode
+        # per finished episode: each reward component's sum (rewards/<name>) and lateral moves (lateral/<name>)
+        self.episode_sums: deque[dict[str, float]] = deque(maxlen=20)
         self._episode_sums: list[dict[str, float]] = []
         self.bar: tqdm | None = None
         self._unsolvable: np.ndarray | None = None
@@ -176,11 +180,11 @@ class TrainCallback(BaseCallback):
     def _on_step(self) -> bool:
         for i, (info, done) in enumerate(zip(self.locals["infos"], self.locals["dones"], strict=True)):
             self._unsolvable[i] |= bool(info.get("unsolvable", False))
-            sums = self._episode_sums[i]
-            for name, value in info.get("rewards", {}).items():
-                sums[name] = sums.get(name, 0.0) + float(value)
+            for group in EPISODE_SUMS:
+                add_counts(self._episode_sums[i], {f"{group}/{name}": value
+                                                   for name, value in info.get(group, {}).items()})
             if done:
-                self.component_sums.append(sums)
+                self.episode_sums.append(self._episode_sums[i])
                 self._episode_sums[i] = {}
                 self.outcomes.append(not info.get("collision", False) and not self._unsolvable[i])
                 if "episode" in info:
@@ -196,8 +200,8 @@ class TrainCallback(BaseCallback):
     def _on_rollout_end(self) -> None:
         if self.outcomes:
             self.logger.record("rollout/success_rate", float(np.mean(self.outcomes)))
-        for name in sorted({name for sums in self.component_sums for name in sums}):
-            self.logger.record(f"rewards/{name}", float(np.mean([sums.get(name, 0.0) for sums in self.component_sums])))
+        for key in sorted({key for sums in self.episode_sums for key in sums}):
+            self.logger.record(key, float(np.mean([sums.get(key, 0.0) for sums in self.episode_sums])))
 
     def _on_training_end(self) -> None:
         self.save()
@@ -281,12 +285,24 @@ def write_summary(out: Path, num_timesteps: int, decision_period: int) -> Path:
              f"- updates logged (progress.csv rows): {len(data)}",
              f"- last mean episode reward (SB3 `rollout/ep_rew_mean`): {value('rollout/ep_rew_mean')}",
              f"- last success rate over 20 training episodes: {value('rollout/success_rate')}",
-             *warm_start_lines(out), "", *component_shares(last),
+             *lateral_lines(last), *warm_start_lines(out), "", *component_shares(last),
              "Commands that produced it (in order):", "", "```", *commands, "```", "",
              "![training curve](training_curve.png)", ""]
     path = out / "summary.md"
     path.write_text("\n".join(lines))
     return path
+
+
+def lateral_lines(row) -> list[str]:
+    """A summary line on the lateral moves per episode (``lateral/<move>``, last 20 episodes); none before
+    they were logged."""
+    if "lateral/started" not in row or row["lateral/started"] != row["lateral/started"]:
+        return []
+    started, too_soon, aborted, by_planner = (float(row.get(f"lateral/{move}", 0.0)) for move in
+                                              ("started", "too_soon", "aborted", "planner_aborted"))
+    return [f"- lateral moves per episode (last 20 training episodes): {started:.1f} lane changes started, "
+            f"{too_soon:.1f} of them too soon after the previous move (−r_exp), {aborted:.1f} aborted "
+            f"({by_planner:.1f} by the planner)"]
 
 
 def warm_start_lines(out: Path) -> list[str]:

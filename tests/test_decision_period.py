@@ -16,7 +16,7 @@ from larl.config import (
     PPOConfig,
 )
 from larl.deciders import check_decider_checkpoint, decided_rows, make_decider
-from larl.decision_period import DecisionPeriodEnv, PeriodicDecider
+from larl.decision_period import DecisionPeriodEnv, PeriodicDecider, add_counts
 from larl.env import LARLEnv, spaces
 from larl.evaluate import main as evaluate
 from larl.evaluate import read_track
@@ -40,21 +40,23 @@ def test_a_decision_is_period_control_steps_with_lane_keep_after_the_action():
         env.reset(seed=4)
     action = _change(plain.state)
     for decision, steps in enumerate((5, 5, 4)):
-        total, sums = 0.0, {}
+        total, sums, moves = 0.0, {}, {}
         for step in range(steps):
             observation, reward, terminated, truncated, info = plain.step(action if step == 0 else ACTION_KEEP)
             total += reward
-            for name, value in info["rewards"].items():
-                sums[name] = sums.get(name, 0.0) + value
+            add_counts(sums, info["rewards"])
+            add_counts(moves, info["lateral"])
         got, got_last = summed.step(action), last.step(action)
         np.testing.assert_array_equal(got[0], observation)  # the state after the decision's last step
         assert got[1] == pytest.approx(total) and got[2:4] == (terminated, truncated)
         assert got[4]["rewards"] == pytest.approx(sums) and got[4]["time"] == pytest.approx(info["time"])
+        assert got[4]["lateral"] == got_last[4]["lateral"] == moves  # counted over the steps with either reward
         np.testing.assert_array_equal(got_last[0], observation)
         # highway-env's: the reward of the state the decision led to, once
         assert got_last[1] == pytest.approx(reward) and got_last[4]["rewards"] == pytest.approx(info["rewards"])
         if decision == 0:
             assert sums["exploration"] > 0 and got[4]["changing"]  # the change started, lane keep continues it
+            assert moves["started"] == 1 and moves["too_soon"] == 0 and not info["lateral"]["started"]
             assert got_last[1] != pytest.approx(got[1])
         action = ACTION_KEEP
     assert truncated and summed.env.state.time == pytest.approx(2.8)  # the last decision ended with the episode

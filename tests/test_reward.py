@@ -55,6 +55,11 @@ def test_exploration_paid_when_a_change_starts_and_negative_when_oscillating():
     assert exploration_sum(too_soon) == pytest.approx(0.0)  # +r_exp, then −r_exp
     assert exploration_sum([(0.2, True, False), (1.0, False, True)]) == pytest.approx(0.0)  # started, aborted
     assert exploration_sum([(0.2, True, True)]) == pytest.approx(0.0)  # the planner aborts at once
+    term, flags = ExplorationTerm(CFG), []
+    for t, started, aborted in too_soon + [(9.0, False, True)]:
+        term(t, started, aborted)
+        flags.append(term.too_soon)
+    assert flags == [False, True, False]  # the second change is the one paid −r_exp
 
 
 def test_asking_for_a_change_at_every_step_earns_no_more_than_changing_once():
@@ -72,6 +77,9 @@ def test_exploration_in_the_reward_comes_from_the_changes_started():
     requested = Transition(s, s, False, True)  # a request that started nothing
     assert reward(requested)[0]["exploration"] == 0.0
     assert reward(Transition(s, s, False, True, started_change=True))[0]["exploration"] == CFG.r_exp
+    assert not reward.too_soon
+    assert reward(Transition(s, s, False, True, started_change=True))[0]["exploration"] == -CFG.r_exp
+    assert reward.too_soon  # at the same time as the previous change
     reward.reset()
     assert reward(Transition(s, s, False, True, started_change=True))[0]["exploration"] == CFG.r_exp
 

@@ -50,8 +50,14 @@ def test_ppo_run_checkpoints_resumes_and_changes_the_trainable_weights(tmp_path,
     # 20-step episodes: every update logs each reward component's sum per episode, and the summary its share
     assert {f"rewards/{name}" for name in LARL_COMPONENTS} <= set(progress)
     assert progress["rewards/speed"].notna().all()
+    # and the lateral moves: at most the episode's steps, those too soon and the planner's among the others
+    moves = progress[[f"lateral/{move}" for move in ("started", "too_soon", "aborted", "planner_aborted")]]
+    assert moves.notna().all().all() and (moves["lateral/started"] <= 20).all()
+    assert (moves["lateral/too_soon"] <= moves["lateral/started"]).all()
+    assert (moves["lateral/planner_aborted"] <= moves["lateral/aborted"]).all()
     summary = (out / "summary.md").read_text()
     assert "| speed |" in summary and "**128** control steps" in summary
+    assert f"{moves['lateral/started'].iloc[-1]:.1f} lane changes started" in summary
     capsys.readouterr()
     main(["--resume", "--timesteps", "128", "--out", str(out)])  # a finished run: nothing trains, nothing changes
     assert "has trained 128 of 128 steps: nothing left to train" in capsys.readouterr().out
