@@ -136,13 +136,14 @@ train-1hz-long-three-lane train-1hz-long-challenging: train-1hz-long-%:
 	$(call train_method,larl-1hz-long,$*)
 # LA-RL 1 Hz 16k (larl-1hz-16k): LA-RL 1 Hz's shipped checkpoint of the same seed (make train-1hz-<protocol>,
 # ship-checkpoints) trained on to SLOW_DOUBLE_BUDGET_TIMESTEPS decisions (with fresh Adam moments)
-train-1hz-16k-three-lane train-1hz-16k-challenging: train-1hz-16k-%:
+DOUBLE_BUDGET_TRAININGS = train-1hz-16k-three-lane train-1hz-16k-challenging
+$(DOUBLE_BUDGET_TRAININGS): STEPS = $(shell $(PY) -c "from larl.config import SLOW_DOUBLE_BUDGET_TIMESTEPS as n; print(n)")
+$(DOUBLE_BUDGET_TRAININGS): train-1hz-16k-%:
 	run=runs/$*__larl-1hz-16k__seed$(SEED); src=eval/checkpoints/larl-1hz-$*$$([ $(SEED) = 0 ] || echo -seed$(SEED)); \
 	if [ ! -f $$run/checkpoints/last.pt ]; then [ -f $$src/checkpoints/last.pt ] || { echo "$$src: no LA-RL 1 Hz \
 	checkpoint of seed $(SEED) (make train-1hz-$* SEED=$(SEED), then ship-checkpoints)"; exit 1; }; \
 	mkdir -p $$run && cp -r $$src/. $$run/; fi; \
-	$(PY) -m larl.train --resume --out $$run --compile $(threads) \
-		--timesteps $$($(PY) -c "from larl.config import SLOW_DOUBLE_BUDGET_TIMESTEPS as n; print(n)")
+	$(PY) -m larl.train --resume --out $$run --timesteps $(STEPS) --compile $(threads)
 
 # the simple-reward ablation (Table III): LA-RL trained with highway-env's reward on the challenging mix
 train-simple-reward:

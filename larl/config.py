@@ -413,7 +413,8 @@ SLOW_LONG_HORIZON_GAMMA = 0.9
 # --timesteps SLOW_DECISION_TIMESTEPS train whole 256-decision rollouts, 8,192 decisions; seed 0's changes per track
 # were still rising at the end (progress.csv). make train-1hz-16k-<protocol> continues LA-RL 1 Hz's shipped checkpoint
 # of the same seed for 8,192 decisions more (Adam's moments restart: a shipped checkpoint holds none).
-SLOW_DOUBLE_BUDGET_TIMESTEPS = 2 * 8_192  # decisions in training
+# decisions in training (16,384): twice those LA-RL 1 Hz's rollouts reach
+SLOW_DOUBLE_BUDGET_TIMESTEPS = 2 * math.ceil(SLOW_DECISION_TIMESTEPS / PPOConfig.n_steps) * PPOConfig.n_steps
 # A decision's reward over its control steps (larl.decision_period.DecisionPeriodEnv): "sum", LA-RL's (the paper's
 # reward is defined per 0.2-s step, so a 1-s decision earns its five steps'), or "last", the reward of the state
 # the decision led to, as highway-env's AbstractEnv.step computes it once per decision (the RL baselines').
