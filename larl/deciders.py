@@ -20,6 +20,9 @@ and the checkpoint checks use):
   between, :mod:`larl.decision_period`) with the paper's γ = 0.8, the 5-s horizon at that rate;
 - ``larl-1hz-long``: LA-RL 1 Hz with γ = ``SLOW_LONG_HORIZON_GAMMA``, a 10-s horizon;
 - ``larl-1hz-16k``: LA-RL 1 Hz trained for ``SLOW_DOUBLE_BUDGET_TIMESTEPS`` decisions, twice its budget;
+- ``larl-1hz-dwell``: LA-RL 1 Hz whose decisions cannot start a lateral move within ``min_change_interval`` of
+  the ego's last one (``dwell``, :class:`larl.decision_period.LateralDwell`): the moves R_exploration pays −r_exp as
+  too soon do not happen, in training and in evaluation;
 - ``keep``: always lane keep (the planner alone, car-following);
 - ``rule``: a gap-acceptance overtaking rule — when the leader in the ego's lane is within
   ``RuleConfig.lookahead`` and slower than the ego, change to the adjacent lane (left first) whose
@@ -53,6 +56,7 @@ from larl.config import (
     SLOW_DOUBLE_BUDGET_TIMESTEPS,
     SLOW_LONG_HORIZON_GAMMA,
     PPOConfig,
+    RewardConfig,
     RuleConfig,
 )
 from larl.decision_period import PeriodicDecider
@@ -178,8 +182,9 @@ def _policy(observation_space, action_space, checkpoint: Path | None, compile: b
     if checkpoint is None:
         raise ValueError("the larl decider needs a checkpoint")
     decider = PolicyDecider(Path(checkpoint), observation_space, action_space, compile)
-    period = decider.policy.trained_with.get("decision_period", 1)  # a run before the option: the paper's
-    return decider if period == 1 else PeriodicDecider(decider, period)
+    trained_with = decider.policy.trained_with  # a run before an option: the paper's (every step, no dwell)
+    period, dwell = trained_with.get("decision_period", 1), trained_with.get("dwell", 0.0)
+    return decider if period == 1 and not dwell else PeriodicDecider(decider, period, dwell)
 
 
 def _zero_shot(observation_space, action_space, checkpoint: Path | None, compile: bool) -> Decider:
@@ -233,14 +238,14 @@ LEGAL_POLICY = {"gamma": LONG_HORIZON_GAMMA, "prompt": "informed", "legal_only":
 SLOW_POLICY = {**LEGAL_POLICY, "commit_changes": True, "decision_period": SLOW_DECISION_PERIOD}
 
 
-def _slow_info(name: str, gamma: float, timesteps: int | None = None) -> DeciderInfo:
+def _slow_info(name: str, gamma: float, timesteps: int | None = None, dwell: float = 0.0) -> DeciderInfo:
     """A 1-Hz configuration (``SLOW_POLICY``) named ``LA-RL 1 Hz<name>``, trained with discount ``gamma`` and,
-    where given, for ``timesteps`` decisions (a part of its definition then)."""
+    where given, for ``timesteps`` decisions (a part of its definition then) and with a ``dwell`` [s]."""
     budget = {} if timesteps is None else {"timesteps": timesteps}
     label = f"decisions every 1 s, γ = {gamma:g}, informed prompt, no aborts" + (
-        f", {timesteps:,} decisions" if budget else "")
+        f", {timesteps:,} decisions" if budget else "") + (f", no move within {dwell:g} s of the last" if dwell else "")
     return DeciderInfo(f"LA-RL 1 Hz{name} ({label})", _policy, checkpoint=True, llm=True, algo="ppo-llm",
-                       trainer=_llm_trainer, training={**SLOW_POLICY, "gamma": gamma, **budget})
+                       trainer=_llm_trainer, training={**SLOW_POLICY, "gamma": gamma, "dwell": dwell, **budget})
 
 
 REGISTRY: dict[str, DeciderInfo] = {
@@ -258,6 +263,7 @@ REGISTRY: dict[str, DeciderInfo] = {
     "larl-1hz": _slow_info("", PPOConfig.gamma),
     "larl-1hz-long": _slow_info(" long", SLOW_LONG_HORIZON_GAMMA),
     "larl-1hz-16k": _slow_info(" 16k", PPOConfig.gamma, SLOW_DOUBLE_BUDGET_TIMESTEPS),
+    "larl-1hz-dwell": _slow_info(" dwell", PPOConfig.gamma, dwell=RewardConfig.min_change_interval),
     "keep": DeciderInfo("Lane keep + MPC", lambda *_: KeepDecider()),
     "rule": DeciderInfo("Rule (gap acceptance) + MPC", lambda *_: RuleDecider()),
     "so-dm": DeciderInfo("SO-DM System", _so_dm, planner="hard"),

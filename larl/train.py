@@ -32,7 +32,7 @@ from tqdm import tqdm
 from larl.checkpoint import load_checkpoint, save_checkpoint
 from larl.config import DECISION_REWARDS, PLANNER_VARIANTS, REWARDS, SIMULATORS
 from larl.deciders import decider_info, trained_differently
-from larl.decision_period import add_counts
+from larl.decision_period import add_counts, check_dwell
 from larl.prompt import PROMPT_VARIANTS
 from larl.scenario_mix import parse_scenarios
 from larl.tables import markdown_table
@@ -69,6 +69,7 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
     try:
         apply_method(args)
         method = trainer(args.algo)
+        check_dwell(args.dwell)
     except ValueError as error:
         parser.error(str(error))
     defaults = TrainArgs()

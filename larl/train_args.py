@@ -51,6 +51,9 @@ class TrainArgs:
     decision_period: int = field(default=1, metadata={
         "help": "control steps (0.2 s each) per lateral decision, lane keep in between (larl.decision_period; "
                 "paper: 1, a decision at every step)"})
+    dwell: float = field(default=0.0, metadata={
+        "help": "seconds after the ego's last lateral move (a change started or aborted) in which a decision's "
+                "move is lane keep instead (larl.decision_period.LateralDwell; 0: none, the paper's)"})
     decision_reward: str = field(default="", metadata={
         "help": f"a decision's reward over its control steps: {' or '.join(DECISION_REWARDS)} (last: the last "
                 "step's, as highway-env computes it; larl.decision_period); default: the algorithm's: sum for "

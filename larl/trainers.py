@@ -36,7 +36,7 @@ def _mix(args: TrainArgs, **kwargs) -> ScenarioMix:
 # larl.train options (TrainArgs fields) that only some algorithms honour (Trainer.options); another
 # algorithm given one of them away from its default is a command-line error
 ALGORITHM_OPTIONS = ("model", "trainable_layers", "dtype", "n_steps", "n_epochs", "ent_coef", "gamma", "prompt",
-                     "legal_only", "commit_changes", "decision_period", "compile", "warm_start")
+                     "legal_only", "commit_changes", "decision_period", "dwell", "compile", "warm_start")
 
 
 class Trainer:
@@ -86,7 +86,7 @@ class LLMTrainer(Trainer):
 
     def env(self, args: TrainArgs) -> gym.Env:
         # period 1: one control step a decision
-        return Monitor(DecisionPeriodEnv(_mix(args), args.decision_period, args.decision_reward))
+        return Monitor(DecisionPeriodEnv(_mix(args), args.decision_period, args.decision_reward, args.dwell))
 
     def policy_kwargs(self, args: TrainArgs) -> dict:
         return {"model": args.model or None, "trainable_layers": args.trainable_layers, "dtype": args.dtype,

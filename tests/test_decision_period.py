@@ -14,13 +14,15 @@ from larl.config import (
     SLOW_DOUBLE_BUDGET_TIMESTEPS,
     SLOW_LONG_HORIZON_GAMMA,
     PPOConfig,
+    RewardConfig,
 )
 from larl.deciders import check_decider_checkpoint, decided_rows, make_decider
-from larl.decision_period import DecisionPeriodEnv, PeriodicDecider, add_counts
+from larl.decision_period import DecisionPeriodEnv, LateralDwell, PeriodicDecider, add_counts
 from larl.env import LARLEnv, spaces
 from larl.evaluate import main as evaluate
 from larl.evaluate import read_track
 from larl.planner.reference import legal_actions
+from larl.state import TrafficState, VehicleState, encode
 from larl.train import main as train
 from larl.train import parse_args, read_progress
 
@@ -97,7 +99,62 @@ def test_a_periodic_decider_asks_each_episode_every_period_th_step():
         PeriodicDecider(inner, 0)
 
 
+def _moves_asking_for_a_change_at_every_decision(dwell: float) -> tuple[list[float], dict]:
+    """The start times [s] of a 1-Hz driver's changes that asks for one at every decision, and its lateral counts."""
+    env = DecisionPeriodEnv(LARLEnv("lane-3-density-1.0", vehicles_count=4, duration=24.0), 5, dwell=dwell)
+    env.reset(seed=3)
+    starts, moves, done = [], {}, False
+    while not done:
+        before = env.env.state.time
+        _, _, terminated, truncated, info = env.step(_change(env.env.state))
+        add_counts(moves, info["lateral"])
+        if info["lateral"]["started"]:
+            starts.append(before)
+        done = terminated or truncated
+    env.close()
+    return starts, moves
+
+
+def test_a_dwell_holds_the_moves_the_reward_calls_too_soon():
+    interval = RewardConfig.min_change_interval
+    free, free_moves = _moves_asking_for_a_change_at_every_decision(0.0)
+    held, held_moves = _moves_asking_for_a_change_at_every_decision(interval)
+    assert free_moves["too_soon"] > 0  # without a dwell the next change starts as soon as one ends
+    assert held_moves["too_soon"] == 0 and held_moves["started"] >= 2
+    assert all(b - a >= interval for a, b in zip(held, held[1:], strict=False))  # decisions: whole seconds apart
+    assert len(held) < len(free)
+
+
+def _observation(time: float, target_lane: int) -> np.ndarray:
+    ego = VehicleState(0.0, 4.0 * target_lane, 25.0, 0.0, 0.0, target_lane)
+    return encode(TrafficState(ego, (), 3, 4.0, time, target_lane), 2)
+
+
+def test_a_periodic_decider_holds_each_episode_s_moves_for_the_dwell():
+    decider = PeriodicDecider(Recorder(), 5, dwell=8.0)  # always "right change"
+    answers = []
+    for step in range(105):  # the ego's target lane: 2 from 0.2 s (asked at step 0), 1 again from 12.0 s (an abort)
+        time = step * 0.2
+        target = 1 if step == 0 else 2 if time < 12.0 else 1
+        answers.append(int(decider.decide(_observation(time, target)[None], ["a"])[0]))
+    # asked at the decisions (every fifth step) from 8 s after each move: the one seen at 0.2 s (step 40 would
+    # start one exactly 8 s after it: held too) and the one at 12.0 s
+    assert [step for step, answer in enumerate(answers) if answer == ACTION_RIGHT] == [0, 45, 50, 55, 100]
+    dwell = LateralDwell(8.0)
+    dwell.observe(_observation(0.0, 1), first=True)
+    assert dwell.hold(ACTION_LEFT) == ACTION_LEFT  # no move yet
+    dwell.observe(_observation(0.2, 0))
+    dwell.observe(_observation(8.0, 0))
+    assert dwell.hold(ACTION_RIGHT) == ACTION_KEEP  # would start 8.0 s after the move seen at 0.2 s: too soon
+    dwell.observe(_observation(8.2, 0))
+    assert dwell.hold(ACTION_RIGHT) == ACTION_RIGHT  # 8.2 s after it
+    with pytest.raises(ValueError, match="finite number of seconds >= 0"):
+        LateralDwell(-1.0)
+
+
 @pytest.mark.parametrize("argv,message", [
+    (["--dwell", "-1"], "dwell -1.0: expected a finite number of seconds >= 0"),
+    (["--algo", "dqn-mlp", "--dwell", "8"], "--dwell does not apply to dqn-mlp"),
     (["--decision-period", "0"], "--decision-period must be >= 1"),
     (["--algo", "dqn-mlp", "--decision-period", "5"], "--decision-period does not apply to dqn-mlp"),
     (["--method", "larl-1hz", "--decision-period", "2"], "--decision-period 2 contradicts --method larl-1hz"),
@@ -123,6 +180,7 @@ def test_larl_1hz_trains_on_decisions_and_drives_with_them(tmp_path):
     assert (args.decision_period, args.gamma, args.legal_only, args.commit_changes, args.prompt) == \
         (SLOW_DECISION_PERIOD, PPOConfig.gamma, True, True, "informed")
     assert parse_args(["--method", "larl-1hz-16k"]).timesteps == SLOW_DOUBLE_BUDGET_TIMESTEPS
+    assert (args.dwell, parse_args(["--method", "larl-1hz-dwell"]).dwell) == (0.0, RewardConfig.min_change_interval)
     out = tmp_path / "run"
     train(["--method", "larl-1hz", "--scenario", "lane-3-density-1.0", "--vehicles-count", "4", "--duration", "4",
            "--timesteps", "8", "--n-steps", "8", "--n-epochs", "1", "--dtype", "float32", "--out", str(out)])
@@ -130,13 +188,15 @@ def test_larl_1hz_trains_on_decisions_and_drives_with_them(tmp_path):
     assert read_progress(out)["rollout/ep_len_mean"].tolist() == [4.0]  # 4-s episodes of four 1-s decisions
     assert "**8** decisions of 5 control steps (40 control steps)" in (out / "summary.md").read_text()
     decider = make_decider("larl-1hz", *spaces(), checkpoint)
-    assert isinstance(decider, PeriodicDecider) and decider.period == SLOW_DECISION_PERIOD
+    assert isinstance(decider, PeriodicDecider) and (decider.period, decider.dwell) == (SLOW_DECISION_PERIOD, 0.0)
     with pytest.raises(ValueError, match="was trained with gamma = 0.8; the larl-commit decider"):
         check_decider_checkpoint("larl-commit", checkpoint)
     with pytest.raises(ValueError, match=f"0.8; the larl-1hz-long decider .* gamma = {SLOW_LONG_HORIZON_GAMMA}"):
         check_decider_checkpoint("larl-1hz-long", checkpoint)  # the 10-s horizon is another configuration
     with pytest.raises(ValueError, match=f"timesteps = 8; the larl-1hz-16k .* = {SLOW_DOUBLE_BUDGET_TIMESTEPS}"):
         check_decider_checkpoint("larl-1hz-16k", checkpoint)  # so is twice the budget
+    with pytest.raises(ValueError, match="dwell = 0.0; the larl-1hz-dwell decider"):
+        check_decider_checkpoint("larl-1hz-dwell", checkpoint)  # and a dwell
     evaluate(["--decider", "larl-1hz", "--checkpoint", str(checkpoint), "--scenario", "lane-3-density-1.0",
               "--tracks", "1", "--duration", "2", "--out", str(tmp_path / "eval")])
     (path,) = (tmp_path / "eval").glob("tracks/*/*.json.gz")
@@ -152,3 +212,14 @@ def test_larl_1hz_trains_on_decisions_and_drives_with_them(tmp_path):
     assert all(t > 0 for t, was in zip(times, decided, strict=True) if was) and not any(
         t for t, was in zip(times, decided, strict=True) if not was)
     assert track["metrics"]["control_efficiency"] == pytest.approx(np.mean([t for t in times if t > 0]))
+
+
+def test_larl_1hz_dwell_drives_with_the_dwell_it_trained_with(tmp_path):
+    out = tmp_path / "run"
+    train(["--method", "larl-1hz-dwell", "--scenario", "lane-3-density-1.0", "--vehicles-count", "4", "--duration",
+           "2", "--timesteps", "4", "--n-steps", "4", "--n-epochs", "1", "--dtype", "float32", "--out", str(out)])
+    checkpoint = out / "checkpoints" / "last.pt"
+    decider = make_decider("larl-1hz-dwell", *spaces(), checkpoint)
+    assert (decider.period, decider.dwell) == (SLOW_DECISION_PERIOD, RewardConfig.min_change_interval)
+    with pytest.raises(ValueError, match="dwell = 8.0; the larl-1hz decider is defined with dwell = 0.0"):
+        check_decider_checkpoint("larl-1hz", checkpoint)  # LA-RL 1 Hz is defined without one
