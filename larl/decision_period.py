@@ -57,17 +57,17 @@ def check_dwell(dwell: float) -> float:
 
 
 class LateralDwell:
-    """The ego's last lateral move, read from successive observations (its target lane changed: a change started or
-    was aborted, the moves :class:`larl.reward.ExplorationTerm` times), and :meth:`hold`, which turns a request for a
-    move into lane keep while one would start less than ``dwell`` [s] after it: the moves the reward pays −r_exp as
-    too soon do not happen (with ``dwell`` = ``RewardConfig.min_change_interval``). A change started and aborted in
-    one step leaves the target lane as it was: it is not seen."""
+    """The ego's last lateral move, and :meth:`hold`, which turns a request for a move into lane keep while one would
+    start less than ``dwell`` [s] after it: the moves the reward pays −r_exp as too soon do not happen (with ``dwell``
+    = ``RewardConfig.min_change_interval``). A move (the :class:`larl.reward.ExplorationTerm` times a change started
+    and one aborted) is a request let through — the planner may abort the change at once, leaving the target lane as
+    it was — or, read from successive observations, a change of the target lane (the planner's abort mid-change)."""
 
     def __init__(self, dwell: float) -> None:
         self.dwell = check_dwell(dwell)
         self._target: int | None = None  # the last observation's target lane (None: none seen yet)
         self._time = 0.0  # [s] the last observation's time
-        self._last_move = -math.inf  # [s] when the last move was first seen (the end of the step that made it)
+        self._last_move = -math.inf  # [s] the end of the control step of the last move
 
     def observe(self, observation: np.ndarray, first: bool = False) -> None:
         """Read the observation after a control step (``first``: an episode's first, after a reset)."""
@@ -80,8 +80,13 @@ class LateralDwell:
 
     def hold(self, action: int) -> int:
         """``action`` for the next control step: lane keep in place of a move that would start too soon."""
-        too_soon = self._time + CONTROL_STEP - self._last_move < self.dwell + DWELL_MARGIN
-        return ACTION_KEEP if action != ACTION_KEEP and too_soon else action
+        if action == ACTION_KEEP:
+            return action
+        step_end = self._time + CONTROL_STEP
+        if step_end - self._last_move < self.dwell + DWELL_MARGIN:
+            return ACTION_KEEP
+        self._last_move = step_end
+        return action
 
 
 class DecisionPeriodEnv(gym.Wrapper):

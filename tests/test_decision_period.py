@@ -100,9 +100,10 @@ def test_a_periodic_decider_asks_each_episode_every_period_th_step():
 
 
 def _moves_asking_for_a_change_at_every_decision(dwell: float) -> tuple[list[float], dict]:
-    """The start times [s] of a 1-Hz driver's changes that asks for one at every decision, and its lateral counts."""
-    env = DecisionPeriodEnv(LARLEnv("lane-3-density-1.0", vehicles_count=4, duration=24.0), 5, dwell=dwell)
-    env.reset(seed=3)
+    """The start times [s] of a 1-Hz driver's changes that asks for one at every decision, and its lateral counts
+    (high density: the planner aborts some changes, some in the step they start)."""
+    env = DecisionPeriodEnv(LARLEnv("lane-3-density-3.0", duration=24.0), 5, dwell=dwell)
+    env.reset(seed=1)
     starts, moves, done = [], {}, False
     while not done:
         before = env.env.state.time
@@ -120,7 +121,7 @@ def test_a_dwell_holds_the_moves_the_reward_calls_too_soon():
     free, free_moves = _moves_asking_for_a_change_at_every_decision(0.0)
     held, held_moves = _moves_asking_for_a_change_at_every_decision(interval)
     assert free_moves["too_soon"] > 0  # without a dwell the next change starts as soon as one ends
-    assert held_moves["too_soon"] == 0 and held_moves["started"] >= 2
+    assert held_moves["too_soon"] == 0 and held_moves["started"] >= 2 and held_moves["planner_aborted"] > 0
     assert all(b - a >= interval for a, b in zip(held, held[1:], strict=False))  # decisions: whole seconds apart
     assert len(held) < len(free)
 
@@ -137,9 +138,10 @@ def test_a_periodic_decider_holds_each_episode_s_moves_for_the_dwell():
         time = step * 0.2
         target = 1 if step == 0 else 2 if time < 12.0 else 1
         answers.append(int(decider.decide(_observation(time, target)[None], ["a"])[0]))
-    # asked at the decisions (every fifth step) from 8 s after each move: the one seen at 0.2 s (step 40 would
-    # start one exactly 8 s after it: held too) and the one at 12.0 s
-    assert [step for step, answer in enumerate(answers) if answer == ACTION_RIGHT] == [0, 45, 50, 55, 100]
+    # asked at the decisions (every fifth step) from 8 s after each move: the request at step 0 (its step ends at
+    # 0.2 s; step 40's would end exactly 8 s after it: held too), the request at step 45 (whatever the planner made
+    # of it: here nothing) and the abort seen at 12.0 s
+    assert [step for step, answer in enumerate(answers) if answer == ACTION_RIGHT] == [0, 45, 100]
     dwell = LateralDwell(8.0)
     dwell.observe(_observation(0.0, 1), first=True)
     assert dwell.hold(ACTION_LEFT) == ACTION_LEFT  # no move yet
