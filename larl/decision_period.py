@@ -26,6 +26,7 @@ import gymnasium as gym
 import numpy as np
 
 from larl.config import ACTION_KEEP, CONTROL_STEP, DECISION_REWARDS
+from larl.reward import within_interval
 from larl.state import decode
 
 DWELL_MARGIN = 1e-6  # [s] a move exactly ``dwell`` after the previous one is held too (float sums of Δt)
@@ -83,7 +84,7 @@ class LateralDwell:
         if action == ACTION_KEEP:
             return action
         step_end = self._time + CONTROL_STEP
-        if step_end - self._last_move < self.dwell + DWELL_MARGIN:
+        if within_interval(step_end, self._last_move, self.dwell + DWELL_MARGIN):
             return ACTION_KEEP
         self._last_move = step_end
         return action

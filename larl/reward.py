@@ -87,6 +87,12 @@ class Transition:
     aborted_change: bool = False  # the change under way was turned back (by the action or the planner)
 
 
+def within_interval(time: float, last_move: float, interval: float) -> bool:
+    """Whether a lateral move at ``time`` [s] starts less than ``interval`` [s] after the previous one (``last_move``
+    [s]): R_exploration's "too frequent" (and :class:`larl.decision_period.LateralDwell`'s hold)."""
+    return time - last_move < interval
+
+
 class ExplorationTerm:
     """R_exploration over an episode: +r_exp when a lane change starts, −r_exp when it oscillates.
     ``too_soon``: whether the last step's change started within ``min_change_interval`` of the previous move."""
@@ -102,7 +108,7 @@ class ExplorationTerm:
     def __call__(self, time: float, started_change: bool, aborted_change: bool) -> float:
         """The term for a step ending at ``time`` [s] (a change may start and be aborted in one step)."""
         value, r_exp = 0.0, self.config.r_exp
-        self.too_soon = started_change and time - self._last_move < self.config.min_change_interval
+        self.too_soon = started_change and within_interval(time, self._last_move, self.config.min_change_interval)
         if started_change:
             value += -r_exp if self.too_soon else r_exp
             self._last_move = time
