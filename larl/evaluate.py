@@ -35,7 +35,14 @@ from tqdm import tqdm
 
 from larl.config import COMPILED_WEIGHTS, SIMULATORS, get_planner_config, get_scenario
 from larl.deciders import DECIDERS, check_decider_checkpoint, decided_rows, decider_info, make_decider
-from larl.metrics import METRICS_VERSION, lane_change_behaviour, step_record, summarise_tracks, track_metrics
+from larl.metrics import (
+    METRICS_VERSION,
+    lane_change_behaviour,
+    standing_time,
+    step_record,
+    summarise_tracks,
+    track_metrics,
+)
 from larl.oracle import spawn_survivable
 from larl.paths import EVAL, RESULTS
 from larl.protocols import all_seeds, default_tracks, get_protocol, protocol_names, protocol_of
@@ -161,10 +168,12 @@ def read_run(out: Path) -> tuple[dict, list[dict]]:
     config = json.loads((Path(out) / "config.json").read_text())
     tracks = [t for p in sorted(Path(out).glob("tracks/*/*.json.gz")) if (t := read_track(p)) is not None]
     for t in tracks:
-        steps = t.pop("steps", None)
+        steps, dt = t.pop("steps", None), get_scenario(t["scenario"]).dt
         if steps and "keep_share" not in t["metrics"]:  # written before these metrics existed
             lanes = steps["lane"]
-            t["metrics"].update(lane_change_behaviour(lanes, steps["action"], get_scenario(t["scenario"]).dt, lanes[0]))
+            t["metrics"].update(lane_change_behaviour(lanes, steps["action"], dt, lanes[0]))
+        if steps and "standing_time" not in t["metrics"]:
+            t["metrics"]["standing_time"] = standing_time(steps["speed"], dt)
     return config, tracks
 
 

@@ -29,6 +29,8 @@ Per-track metrics (:func:`track_metrics`), each defined once here and in the REA
   ``REVERSAL_WINDOW`` of it (lateral oscillation).
 - **keep_share**: the share of decisions that are lane keep (a decider with a decision period,
   :mod:`larl.decision_period`, decides at some steps only: the others are not decisions).
+- **standing_time** [s]: simulated time the ego spent slower than ``STANDSTILL_SPEED`` (stuck in a
+  jam: in highway-env, behind background vehicles that crashed into each other and stopped for good).
 - **driving_time** [s]: simulated time until the track ended (its duration, or the collision).
 - **control_efficiency** [s]: mean wall time of the decider alone per decision (ADRD's "seconds
   per command"), over the steps it decided at.
@@ -42,6 +44,7 @@ import numpy as np
 
 TTC_CAP = 30.0  # [s] TTC above this (or no closing leader) counts as this; see ttc_score
 REVERSAL_WINDOW = 5.0  # [s] a lane change back within this of the previous one is a reversal
+STANDSTILL_SPEED = 1.0  # [m/s] [choice] the ego slower than this stands (standing_time): walking pace
 METRICS_VERSION = 2  # bump when the metrics change meaning: the report refuses to mix versions
 # (2: off-road fails a track; failure kinds; neighbours and collision geometry in the step logs)
 STEP_FIELDS = ("time", "x", "y", "speed", "vx", "heading", "lane", "target_lane", "action", "acceleration",
@@ -107,6 +110,11 @@ def lane_change_behaviour(lanes: list[int], actions: list[int], dt: float, start
             "keep_share": sum(a == ACTION_KEEP for a in actions) / len(actions) if actions else math.nan}
 
 
+def standing_time(speeds, dt: float) -> float:
+    """Time [s] at ``speeds`` [m/s] (one per control step ``dt`` [s]) below ``STANDSTILL_SPEED``."""
+    return float(np.sum(np.asarray(speeds, dtype=float) < STANDSTILL_SPEED) * dt)
+
+
 def track_metrics(steps: list[dict], dt: float, duration_steps: int, start_x: float, start_lane: int,
                   offroad_fails: bool = True) -> dict:
     """All per-track metrics of a step log (see the module docstring); ``start_x`` [m] and
@@ -139,6 +147,7 @@ def track_metrics(steps: list[dict], dt: float, duration_steps: int, start_x: fl
         "lane_changes_right": int(np.sum(lane_moves > 0)),
         "lane_changes": int(np.sum(lane_moves != 0)),
         **lane_change_behaviour([s["lane"] for s in steps], [s["action"] for s in decisions], dt, start_lane),
+        "standing_time": standing_time([s["speed"] for s in steps], dt),
         "driving_time": float(len(steps) * dt),
         "control_efficiency": float(np.mean([s["decision_time"] for s in decisions])),
     }

@@ -462,12 +462,13 @@ def safety_table(directory: Path = SAFETY_DIR) -> pd.DataFrame:
 
 
 EARLY_FAILURE = 2.0  # [s] a failure this early on a survivable spawn would be the planner's, not the spawn's
+LONG_STAND = 10.0  # [s] a successful track whose ego stood this long (metrics.standing_time) went nowhere
 
 
 def taxonomy_table(tracks: pd.DataFrame, scenarios: list[str], dt: float = 0.2) -> pd.DataFrame:
     """Per method and scenario: tracks, failures and the failures of each class, with the physics
     checks beside them (tracks where any vehicle reversed, unsolvable steps, and survivable spawns
-    that failed within ``EARLY_FAILURE``)."""
+    that failed within ``EARLY_FAILURE``, successful tracks whose ego stood for ``LONG_STAND`` or more)."""
     rows = []
     order = {s: i for i, s in enumerate(scenarios)}
     for (method, scenario), g in sorted(tracks.groupby(["method", "scenario"]),
@@ -476,12 +477,14 @@ def taxonomy_table(tracks: pd.DataFrame, scenarios: list[str], dt: float = 0.2) 
         counts = failed["failure_class"].value_counts()
         survivable = g["spawn_survivable"].astype(bool)
         early = (~g["success"]) & survivable & (g["success_steps"] * dt <= EARLY_FAILURE)
+        stood = g["success"] & (g["standing_time"] >= LONG_STAND)
         rows.append({"Method": method, "Scenario": scenario, "Tracks": len(g),
                      "Unsurvivable seeds": int((~survivable).sum()), "Failed": len(failed),
                      **{name: int(counts.get(name, 0)) for name in CLASSES},
                      "Reversing tracks": int(g["reversing"].sum()),
                      "Unsolvable steps": int(g["unsolvable_steps"].sum()),
-                     f"Survivable, failed ≤ {EARLY_FAILURE:g} s": int(early.sum())})
+                     f"Survivable, failed ≤ {EARLY_FAILURE:g} s": int(early.sum()),
+                     f"Succeeded, stood ≥ {LONG_STAND:g} s": int(stood.sum())})
     return pd.DataFrame(rows)
 
 

@@ -87,3 +87,12 @@ def test_reversed_changes_and_the_share_of_lane_keep():
     assert m["keep_share"] == pytest.approx(1 - 1 / len(lanes))
     slow_return = [1] * 5 + [0] * (back_soon + 1) + [1] * 3
     assert metrics([step(k, lane=lane) for k, lane in enumerate(slow_return)])["reversed_changes"] == 0
+
+
+def test_standing_time_counts_the_steps_below_walking_pace():
+    from larl.metrics import STANDSTILL_SPEED
+
+    speeds = [20.0, 8.0, 2.0] + [0.5 * STANDSTILL_SPEED] * 4 + [STANDSTILL_SPEED, 3.0]  # brakes, stands, drives off
+    m = metrics([step(k, speed=v) for k, v in enumerate(speeds)])
+    assert m["standing_time"] == pytest.approx(4 * DT)
+    assert metrics([step(k) for k in range(10)])["standing_time"] == 0.0

@@ -67,7 +67,8 @@ def test_report_pairs_before_and_after_over_the_same_seeds_and_checkpoint(tmp_pa
               ).to_csv(before, index=False)
     common = {"sim": "highway", "scenario": "lane-3-density-3.0", "index": [0, 1, 2], "success": [True, True, False],
               "spawn_survivable": [True, True, False], "failure_class": [None, None, "spawn conflict"],
-              "reversing": False, "unsolvable_steps": 0, "success_steps": [300, 300, 3]}
+              "reversing": False, "unsolvable_steps": 0, "success_steps": [300, 300, 3],
+              "standing_time": [12.0, 9.8, 0.6]}  # track 0 went nowhere for 12 s
     now = pd.DataFrame({"method": "Lane keep + MPC", "checkpoint_sha256": "", **common})
     retrained = pd.DataFrame({"method": "LA-RL", "checkpoint_sha256": "fedcba9876543210", **common})  # another policy
     (row,) = before_after_table(pd.concat([now, retrained]), before).itertuples(index=False)
@@ -75,4 +76,4 @@ def test_report_pairs_before_and_after_over_the_same_seeds_and_checkpoint(tmp_pa
     assert (row[3], row[4], row[5], row[6]) == (3, "33.3", "66.7", "+33.3")  # track 3 is not paired
     (tax,) = taxonomy_table(now, ["lane-3-density-3.0"]).to_dict("records")
     assert tax["Failed"] == 1 and tax["spawn conflict"] == 1 and tax["Unsurvivable seeds"] == 1
-    assert tax["Survivable, failed ≤ 2 s"] == 0
+    assert tax["Survivable, failed ≤ 2 s"] == 0 and tax["Succeeded, stood ≥ 10 s"] == 1
