@@ -140,6 +140,14 @@ SPAWN_ORACLE_HORIZON = 5.0
 # highway-env's and SUMO's lane keeping leave |vy| ≲ 0.1 m/s, their lane changes move at ~1-2 m/s
 CUT_IN_LATERAL_SPEED = 0.3
 
+# --- per-track metrics (larl/metrics.py) ---------------------------------------------------------
+# [choice] the paper gives no TTC-score formula: a TTC above this [s] (or no closing leader) counts as this
+TTC_CAP = 30.0
+# [choice] a lane change back to the lane the previous one left within this [s] is a reversal (oscillation)
+REVERSAL_WINDOW = 5.0
+# [choice] the ego slower than this [m/s] (walking pace) stands: standing_time
+STANDSTILL_SPEED = 1.0
+
 # --- larl's gap-acceptance rule decider (larl/deciders.py, ``rule``) ------------------------------
 @dataclass(frozen=True)
 class RuleConfig:

@@ -42,9 +42,8 @@ import math
 
 import numpy as np
 
-TTC_CAP = 30.0  # [s] TTC above this (or no closing leader) counts as this; see ttc_score
-REVERSAL_WINDOW = 5.0  # [s] a lane change back within this of the previous one is a reversal
-STANDSTILL_SPEED = 1.0  # [m/s] [choice] the ego slower than this stands (standing_time): walking pace
+from larl.config import REVERSAL_WINDOW, STANDSTILL_SPEED, TTC_CAP
+
 METRICS_VERSION = 2  # bump when the metrics change meaning: the report refuses to mix versions
 # (2: off-road fails a track; failure kinds; neighbours and collision geometry in the step logs)
 STEP_FIELDS = ("time", "x", "y", "speed", "vx", "heading", "lane", "target_lane", "action", "acceleration",

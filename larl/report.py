@@ -52,10 +52,10 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from larl.before_after import BEFORE_FILE  # noqa: E402
-from larl.config import SIMULATORS  # noqa: E402
+from larl.config import REVERSAL_WINDOW, SIMULATORS  # noqa: E402
 from larl.deciders import REGISTRY, decider_label  # noqa: E402
 from larl.evaluate import RUNS, read_run  # noqa: E402
-from larl.metrics import METRICS_VERSION, REVERSAL_WINDOW, summarise_tracks  # noqa: E402
+from larl.metrics import METRICS_VERSION, summarise_tracks  # noqa: E402
 from larl.paper import OTHER_EFFICIENCY, OTHER_SUCCESS, TABLE_RESULTS  # noqa: E402
 from larl.paths import README, ROOT, VARIANTS  # noqa: E402
 from larl.protocols import get_protocol  # noqa: E402

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from larl.metrics import STEP_FIELDS, TTC_CAP, step_record, track_metrics
+from larl.config import REVERSAL_WINDOW, STANDSTILL_SPEED, TTC_CAP
+from larl.metrics import STEP_FIELDS, step_record, track_metrics
 from tests.conftest import DT, step
 
 
@@ -77,8 +78,6 @@ def test_offroad_fails_a_track_unless_allowed_and_reversing_is_flagged():
 
 
 def test_reversed_changes_and_the_share_of_lane_keep():
-    from larl.metrics import REVERSAL_WINDOW
-
     back_soon = int(REVERSAL_WINDOW / DT)  # steps
     lanes = [1] * 5 + [0] * back_soon + [1] * (back_soon + 1) + [2] * 3  # left; back right in 5 s; right later
     actions = [0] + [1] * (len(lanes) - 1)
@@ -90,8 +89,6 @@ def test_reversed_changes_and_the_share_of_lane_keep():
 
 
 def test_standing_time_counts_the_steps_below_walking_pace():
-    from larl.metrics import STANDSTILL_SPEED
-
     speeds = [20.0, 8.0, 2.0] + [0.5 * STANDSTILL_SPEED] * 4 + [STANDSTILL_SPEED, 3.0]  # brakes, stands, drives off
     m = metrics([step(k, speed=v) for k, v in enumerate(speeds)])
     assert m["standing_time"] == pytest.approx(4 * DT)
