@@ -728,6 +728,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-DQN_CNN_-lane-3-density-3.0-008.js"
 },
 {
+"key": "highway-DQN_CNN_-lane-3-density-3.0-010",
+"sim": "highway",
+"method": "DQN (CNN)",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": false,
+"failure_class": "ego rear-ends its leader",
+"failure_step": 25,
+"failure_time": 5.2,
+"plan": true,
+"file": "data/tracks/highway-DQN_CNN_-lane-3-density-3.0-010.js"
+},
+{
 "key": "highway-DQN_CNN_-lane-3-density-3.0-011",
 "sim": "highway",
 "method": "DQN (CNN)",
@@ -1526,6 +1540,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-DQN_MLP_-lane-3-density-3.0-008.js"
 },
 {
+"key": "highway-DQN_MLP_-lane-3-density-3.0-010",
+"sim": "highway",
+"method": "DQN (MLP)",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": false,
+"failure_class": "ego rear-ends its leader",
+"failure_step": 20,
+"failure_time": 4.2,
+"plan": true,
+"file": "data/tracks/highway-DQN_MLP_-lane-3-density-3.0-010.js"
+},
+{
 "key": "highway-DQN_MLP_-lane-3-density-3.0-011",
 "sim": "highway",
 "method": "DQN (MLP)",
@@ -1944,6 +1972,20 @@ LARL.catalogue = [
 "failure_time": 0.2,
 "plan": true,
 "file": "data/tracks/highway-DRB-FSM_System-lane-3-density-3.0-008.js"
+},
+{
+"key": "highway-DRB-FSM_System-lane-3-density-3.0-010",
+"sim": "highway",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/highway-DRB-FSM_System-lane-3-density-3.0-010.js"
 },
 {
 "key": "highway-DRB-FSM_System-lane-3-density-3.0-011",
@@ -2742,6 +2784,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-3.0-008.js"
+},
+{
+"key": "highway-Lane_keep_MPC-lane-3-density-3.0-010",
+"sim": "highway",
+"method": "Lane keep + MPC",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Lane_keep_MPC-lane-3-density-3.0-010.js"
 },
 {
 "key": "highway-Lane_keep_MPC-lane-3-density-3.0-011",
@@ -4116,6 +4172,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-008.js"
 },
 {
+"key": "highway-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-010",
+"sim": "highway",
+"method": "LA-RL 1 Hz dwell (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts, no move within 8 s of the last)",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-010.js"
+},
+{
 "key": "highway-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-011",
 "sim": "highway",
 "method": "LA-RL 1 Hz dwell (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts, no move within 8 s of the last)",
@@ -5110,6 +5180,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-3.0-008.js"
 },
 {
+"key": "highway-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-3.0-010",
+"sim": "highway",
+"method": "LA-RL 1 Hz (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts)",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-3.0-010.js"
+},
+{
 "key": "highway-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-3.0-011",
 "sim": "highway",
 "method": "LA-RL 1 Hz (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts)",
@@ -5530,6 +5614,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-LA-RL_legal_0.956_informed_prompt_legal_actions_only_-lane-3-density-3.0-008.js"
 },
 {
+"key": "highway-LA-RL_legal_0.956_informed_prompt_legal_actions_only_-lane-3-density-3.0-010",
+"sim": "highway",
+"method": "LA-RL+ legal (\u03b3 = 0.956, informed prompt, legal actions only)",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_legal_0.956_informed_prompt_legal_actions_only_-lane-3-density-3.0-010.js"
+},
+{
 "key": "highway-LA-RL_legal_0.956_informed_prompt_legal_actions_only_-lane-3-density-3.0-011",
 "sim": "highway",
 "method": "LA-RL+ legal (\u03b3 = 0.956, informed prompt, legal actions only)",
@@ -5948,6 +6046,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/highway-LA-RL_0.956_-lane-3-density-3.0-008.js"
+},
+{
+"key": "highway-LA-RL_0.956_-lane-3-density-3.0-010",
+"sim": "highway",
+"method": "LA-RL+ (\u03b3 = 0.956)",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL_0.956_-lane-3-density-3.0-010.js"
 },
 {
 "key": "highway-LA-RL_0.956_-lane-3-density-3.0-011",
@@ -7504,6 +7616,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-LA-RL-lane-3-density-3.0-008.js"
 },
 {
+"key": "highway-LA-RL-lane-3-density-3.0-010",
+"sim": "highway",
+"method": "LA-RL",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LA-RL-lane-3-density-3.0-010.js"
+},
+{
 "key": "highway-LA-RL-lane-3-density-3.0-011",
 "sim": "highway",
 "method": "LA-RL",
@@ -8300,6 +8426,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": true,
 "file": "data/tracks/highway-LLM_zero-shot_MPC-lane-3-density-3.0-008.js"
+},
+{
+"key": "highway-LLM_zero-shot_MPC-lane-3-density-3.0-010",
+"sim": "highway",
+"method": "LLM zero-shot + MPC",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/highway-LLM_zero-shot_MPC-lane-3-density-3.0-010.js"
 },
 {
 "key": "highway-LLM_zero-shot_MPC-lane-3-density-3.0-011",
@@ -9100,6 +9240,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-PPO_Attention_-lane-3-density-3.0-008.js"
 },
 {
+"key": "highway-PPO_Attention_-lane-3-density-3.0-010",
+"sim": "highway",
+"method": "PPO (Attention)",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": false,
+"failure_class": "ego rear-ends its leader",
+"failure_step": 3,
+"failure_time": 0.8,
+"plan": true,
+"file": "data/tracks/highway-PPO_Attention_-lane-3-density-3.0-010.js"
+},
+{
 "key": "highway-PPO_Attention_-lane-3-density-3.0-011",
 "sim": "highway",
 "method": "PPO (Attention)",
@@ -9898,6 +10052,20 @@ LARL.catalogue = [
 "file": "data/tracks/highway-PPO_MLP_-lane-3-density-3.0-008.js"
 },
 {
+"key": "highway-PPO_MLP_-lane-3-density-3.0-010",
+"sim": "highway",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": false,
+"failure_class": "ego rear-ends its leader",
+"failure_step": 10,
+"failure_time": 2.2,
+"plan": true,
+"file": "data/tracks/highway-PPO_MLP_-lane-3-density-3.0-010.js"
+},
+{
 "key": "highway-PPO_MLP_-lane-3-density-3.0-011",
 "sim": "highway",
 "method": "PPO (MLP)",
@@ -10316,6 +10484,20 @@ LARL.catalogue = [
 "failure_time": null,
 "plan": false,
 "file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-3.0-008.js"
+},
+{
+"key": "highway-Rule_gap_acceptance_MPC-lane-3-density-3.0-010",
+"sim": "highway",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": false,
+"file": "data/tracks/highway-Rule_gap_acceptance_MPC-lane-3-density-3.0-010.js"
 },
 {
 "key": "highway-Rule_gap_acceptance_MPC-lane-3-density-3.0-011",
@@ -11114,6 +11296,20 @@ LARL.catalogue = [
 "failure_time": 0.2,
 "plan": true,
 "file": "data/tracks/highway-SO-DM_System-lane-3-density-3.0-008.js"
+},
+{
+"key": "highway-SO-DM_System-lane-3-density-3.0-010",
+"sim": "highway",
+"method": "SO-DM System",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/highway-SO-DM_System-lane-3-density-3.0-010.js"
 },
 {
 "key": "highway-SO-DM_System-lane-3-density-3.0-011",
@@ -12292,6 +12488,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-DQN_CNN_-lane-3-density-3.0-008.js"
 },
 {
+"key": "sumo-DQN_CNN_-lane-3-density-3.0-010",
+"sim": "sumo",
+"method": "DQN (CNN)",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 22,
+"failure_time": 4.6,
+"plan": true,
+"file": "data/tracks/sumo-DQN_CNN_-lane-3-density-3.0-010.js"
+},
+{
 "key": "sumo-DQN_CNN_-lane-3-density-3.0-011",
 "sim": "sumo",
 "method": "DQN (CNN)",
@@ -13090,6 +13300,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-DQN_MLP_-lane-3-density-3.0-008.js"
 },
 {
+"key": "sumo-DQN_MLP_-lane-3-density-3.0-010",
+"sim": "sumo",
+"method": "DQN (MLP)",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 17,
+"failure_time": 3.6,
+"plan": true,
+"file": "data/tracks/sumo-DQN_MLP_-lane-3-density-3.0-010.js"
+},
+{
 "key": "sumo-DQN_MLP_-lane-3-density-3.0-011",
 "sim": "sumo",
 "method": "DQN (MLP)",
@@ -13508,6 +13732,20 @@ LARL.catalogue = [
 "failure_time": 0.2,
 "plan": true,
 "file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-3.0-008.js"
+},
+{
+"key": "sumo-DRB-FSM_System-lane-3-density-3.0-010",
+"sim": "sumo",
+"method": "DRB-FSM System",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-DRB-FSM_System-lane-3-density-3.0-010.js"
 },
 {
 "key": "sumo-DRB-FSM_System-lane-3-density-3.0-011",
@@ -14306,6 +14544,20 @@ LARL.catalogue = [
 "failure_time": 0.8,
 "plan": false,
 "file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-3.0-008.js"
+},
+{
+"key": "sumo-Lane_keep_MPC-lane-3-density-3.0-010",
+"sim": "sumo",
+"method": "Lane keep + MPC",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 5,
+"failure_time": 1.2,
+"plan": false,
+"file": "data/tracks/sumo-Lane_keep_MPC-lane-3-density-3.0-010.js"
 },
 {
 "key": "sumo-Lane_keep_MPC-lane-3-density-3.0-011",
@@ -15330,6 +15582,244 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-1.0-064.js"
 },
 {
+"key": "sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-2.0-000",
+"sim": "sumo",
+"method": "LA-RL 1 Hz dwell (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts, no move within 8 s of the last)",
+"scenario": "lane-3-density-2.0",
+"index": 0,
+"seed": 100000,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-2.0-000.js"
+},
+{
+"key": "sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-2.0-001",
+"sim": "sumo",
+"method": "LA-RL 1 Hz dwell (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts, no move within 8 s of the last)",
+"scenario": "lane-3-density-2.0",
+"index": 1,
+"seed": 100001,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-2.0-001.js"
+},
+{
+"key": "sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-2.0-002",
+"sim": "sumo",
+"method": "LA-RL 1 Hz dwell (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts, no move within 8 s of the last)",
+"scenario": "lane-3-density-2.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-2.0-002.js"
+},
+{
+"key": "sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-2.0-011",
+"sim": "sumo",
+"method": "LA-RL 1 Hz dwell (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts, no move within 8 s of the last)",
+"scenario": "lane-3-density-2.0",
+"index": 11,
+"seed": 100011,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-2.0-011.js"
+},
+{
+"key": "sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-2.0-056",
+"sim": "sumo",
+"method": "LA-RL 1 Hz dwell (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts, no move within 8 s of the last)",
+"scenario": "lane-3-density-2.0",
+"index": 56,
+"seed": 100056,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-2.0-056.js"
+},
+{
+"key": "sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-2.0-095",
+"sim": "sumo",
+"method": "LA-RL 1 Hz dwell (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts, no move within 8 s of the last)",
+"scenario": "lane-3-density-2.0",
+"index": 95,
+"seed": 100095,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-2.0-095.js"
+},
+{
+"key": "sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-000",
+"sim": "sumo",
+"method": "LA-RL 1 Hz dwell (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts, no move within 8 s of the last)",
+"scenario": "lane-3-density-3.0",
+"index": 0,
+"seed": 100000,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-000.js"
+},
+{
+"key": "sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-001",
+"sim": "sumo",
+"method": "LA-RL 1 Hz dwell (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts, no move within 8 s of the last)",
+"scenario": "lane-3-density-3.0",
+"index": 1,
+"seed": 100001,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-001.js"
+},
+{
+"key": "sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-002",
+"sim": "sumo",
+"method": "LA-RL 1 Hz dwell (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts, no move within 8 s of the last)",
+"scenario": "lane-3-density-3.0",
+"index": 2,
+"seed": 100002,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-002.js"
+},
+{
+"key": "sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-007",
+"sim": "sumo",
+"method": "LA-RL 1 Hz dwell (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts, no move within 8 s of the last)",
+"scenario": "lane-3-density-3.0",
+"index": 7,
+"seed": 100007,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 3,
+"failure_time": 0.8,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-007.js"
+},
+{
+"key": "sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-008",
+"sim": "sumo",
+"method": "LA-RL 1 Hz dwell (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts, no move within 8 s of the last)",
+"scenario": "lane-3-density-3.0",
+"index": 8,
+"seed": 100008,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 3,
+"failure_time": 0.8,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-008.js"
+},
+{
+"key": "sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-010",
+"sim": "sumo",
+"method": "LA-RL 1 Hz dwell (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts, no move within 8 s of the last)",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 5,
+"failure_time": 1.2,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-010.js"
+},
+{
+"key": "sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-011",
+"sim": "sumo",
+"method": "LA-RL 1 Hz dwell (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts, no move within 8 s of the last)",
+"scenario": "lane-3-density-3.0",
+"index": 11,
+"seed": 100011,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 2,
+"failure_time": 0.6,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-011.js"
+},
+{
+"key": "sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-025",
+"sim": "sumo",
+"method": "LA-RL 1 Hz dwell (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts, no move within 8 s of the last)",
+"scenario": "lane-3-density-3.0",
+"index": 25,
+"seed": 100025,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-025.js"
+},
+{
+"key": "sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-056",
+"sim": "sumo",
+"method": "LA-RL 1 Hz dwell (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts, no move within 8 s of the last)",
+"scenario": "lane-3-density-3.0",
+"index": 56,
+"seed": 100056,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 2,
+"failure_time": 0.6,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-056.js"
+},
+{
+"key": "sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-063",
+"sim": "sumo",
+"method": "LA-RL 1 Hz dwell (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts, no move within 8 s of the last)",
+"scenario": "lane-3-density-3.0",
+"index": 63,
+"seed": 100063,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 3,
+"failure_time": 0.8,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-063.js"
+},
+{
+"key": "sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-064",
+"sim": "sumo",
+"method": "LA-RL 1 Hz dwell (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts, no move within 8 s of the last)",
+"scenario": "lane-3-density-3.0",
+"index": 64,
+"seed": 100064,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 3,
+"failure_time": 0.8,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_1_Hz_dwell_decisions_every_1_s_0.8_informed_prompt_no_aborts_no_move_within_8_s_of_the_last_-lane-3-density-3.0-064.js"
+},
+{
 "key": "sumo-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-4-density-2.0-000",
 "sim": "sumo",
 "method": "LA-RL 1 Hz (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts)",
@@ -16056,6 +16546,20 @@ LARL.catalogue = [
 "failure_time": 0.8,
 "plan": true,
 "file": "data/tracks/sumo-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-3.0-008.js"
+},
+{
+"key": "sumo-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-3.0-010",
+"sim": "sumo",
+"method": "LA-RL 1 Hz (decisions every 1 s, \u03b3 = 0.8, informed prompt, no aborts)",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": true,
+"failure_class": null,
+"failure_step": null,
+"failure_time": null,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-3.0-010.js"
 },
 {
 "key": "sumo-LA-RL_1_Hz_decisions_every_1_s_0.8_informed_prompt_no_aborts_-lane-3-density-3.0-011",
@@ -17612,6 +18116,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-LA-RL-lane-3-density-3.0-008.js"
 },
 {
+"key": "sumo-LA-RL-lane-3-density-3.0-010",
+"sim": "sumo",
+"method": "LA-RL",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 5,
+"failure_time": 1.2,
+"plan": true,
+"file": "data/tracks/sumo-LA-RL-lane-3-density-3.0-010.js"
+},
+{
 "key": "sumo-LA-RL-lane-3-density-3.0-011",
 "sim": "sumo",
 "method": "LA-RL",
@@ -18408,6 +18926,20 @@ LARL.catalogue = [
 "failure_time": 0.8,
 "plan": true,
 "file": "data/tracks/sumo-LLM_zero-shot_MPC-lane-3-density-3.0-008.js"
+},
+{
+"key": "sumo-LLM_zero-shot_MPC-lane-3-density-3.0-010",
+"sim": "sumo",
+"method": "LLM zero-shot + MPC",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 5,
+"failure_time": 1.2,
+"plan": true,
+"file": "data/tracks/sumo-LLM_zero-shot_MPC-lane-3-density-3.0-010.js"
 },
 {
 "key": "sumo-LLM_zero-shot_MPC-lane-3-density-3.0-011",
@@ -19208,6 +19740,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-PPO_Attention_-lane-3-density-3.0-008.js"
 },
 {
+"key": "sumo-PPO_Attention_-lane-3-density-3.0-010",
+"sim": "sumo",
+"method": "PPO (Attention)",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 2,
+"failure_time": 0.6,
+"plan": true,
+"file": "data/tracks/sumo-PPO_Attention_-lane-3-density-3.0-010.js"
+},
+{
 "key": "sumo-PPO_Attention_-lane-3-density-3.0-011",
 "sim": "sumo",
 "method": "PPO (Attention)",
@@ -20006,6 +20552,20 @@ LARL.catalogue = [
 "file": "data/tracks/sumo-PPO_MLP_-lane-3-density-3.0-008.js"
 },
 {
+"key": "sumo-PPO_MLP_-lane-3-density-3.0-010",
+"sim": "sumo",
+"method": "PPO (MLP)",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 4,
+"failure_time": 1.0,
+"plan": true,
+"file": "data/tracks/sumo-PPO_MLP_-lane-3-density-3.0-010.js"
+},
+{
 "key": "sumo-PPO_MLP_-lane-3-density-3.0-011",
 "sim": "sumo",
 "method": "PPO (MLP)",
@@ -20424,6 +20984,20 @@ LARL.catalogue = [
 "failure_time": 0.8,
 "plan": false,
 "file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-3.0-008.js"
+},
+{
+"key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-3.0-010",
+"sim": "sumo",
+"method": "Rule (gap acceptance) + MPC",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": false,
+"failure_class": "spawn conflict",
+"failure_step": 5,
+"failure_time": 1.2,
+"plan": false,
+"file": "data/tracks/sumo-Rule_gap_acceptance_MPC-lane-3-density-3.0-010.js"
 },
 {
 "key": "sumo-Rule_gap_acceptance_MPC-lane-3-density-3.0-011",
@@ -21222,6 +21796,20 @@ LARL.catalogue = [
 "failure_time": 0.2,
 "plan": true,
 "file": "data/tracks/sumo-SO-DM_System-lane-3-density-3.0-008.js"
+},
+{
+"key": "sumo-SO-DM_System-lane-3-density-3.0-010",
+"sim": "sumo",
+"method": "SO-DM System",
+"scenario": "lane-3-density-3.0",
+"index": 10,
+"seed": 100010,
+"success": false,
+"failure_class": "unsolvable",
+"failure_step": 0,
+"failure_time": 0.2,
+"plan": true,
+"file": "data/tracks/sumo-SO-DM_System-lane-3-density-3.0-010.js"
 },
 {
 "key": "sumo-SO-DM_System-lane-3-density-3.0-011",
