@@ -35,14 +35,7 @@ from tqdm import tqdm
 
 from larl.config import COMPILED_WEIGHTS, SIMULATORS, get_planner_config, get_scenario
 from larl.deciders import DECIDERS, check_decider_checkpoint, decided_rows, decider_info, make_decider
-from larl.metrics import (
-    METRICS_VERSION,
-    lane_change_behaviour,
-    standing_time,
-    step_record,
-    summarise_tracks,
-    track_metrics,
-)
+from larl.metrics import METRICS_VERSION, backfill, step_record, summarise_tracks, track_metrics
 from larl.oracle import spawn_survivable
 from larl.paths import EVAL, RESULTS
 from larl.protocols import all_seeds, default_tracks, get_protocol, protocol_names, protocol_of
@@ -168,12 +161,9 @@ def read_run(out: Path) -> tuple[dict, list[dict]]:
     config = json.loads((Path(out) / "config.json").read_text())
     tracks = [t for p in sorted(Path(out).glob("tracks/*/*.json.gz")) if (t := read_track(p)) is not None]
     for t in tracks:
-        steps, dt = t.pop("steps", None), get_scenario(t["scenario"]).dt
-        if steps and "keep_share" not in t["metrics"]:  # written before these metrics existed
-            lanes = steps["lane"]
-            t["metrics"].update(lane_change_behaviour(lanes, steps["action"], dt, lanes[0]))
-        if steps and "standing_time" not in t["metrics"]:
-            t["metrics"]["standing_time"] = standing_time(steps["speed"], dt)
+        steps = t.pop("steps", None)
+        if steps:  # tracks written before some metrics existed get them here
+            backfill(t["metrics"], steps, get_scenario(t["scenario"]).dt)
     return config, tracks
 
 

@@ -114,6 +114,16 @@ def standing_time(speeds, dt: float) -> float:
     return float(np.sum(np.asarray(speeds, dtype=float) < STANDSTILL_SPEED) * dt)
 
 
+def backfill(metrics: dict, steps: dict, dt: float) -> None:
+    """Add to a stored track's ``metrics`` those written after it was stored, from its stored step
+    columns ``steps`` (control step ``dt`` [s]): the lane-change behaviour and the standing time."""
+    if "keep_share" not in metrics:
+        lanes = steps["lane"]
+        metrics.update(lane_change_behaviour(lanes, steps["action"], dt, lanes[0]))
+    if "standing_time" not in metrics:
+        metrics["standing_time"] = standing_time(steps["speed"], dt)
+
+
 def track_metrics(steps: list[dict], dt: float, duration_steps: int, start_x: float, start_lane: int,
                   offroad_fails: bool = True) -> dict:
     """All per-track metrics of a step log (see the module docstring); ``start_x`` [m] and

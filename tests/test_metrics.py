@@ -93,3 +93,17 @@ def test_standing_time_counts_the_steps_below_walking_pace():
     m = metrics([step(k, speed=v) for k, v in enumerate(speeds)])
     assert m["standing_time"] == pytest.approx(4 * DT)
     assert metrics([step(k) for k in range(10)])["standing_time"] == 0.0
+
+
+def test_backfill_adds_the_later_metrics_to_a_stored_track_and_keeps_the_stored_ones():
+    from larl.metrics import backfill
+
+    speeds, lanes = [20.0, 0.5, 0.5, 4.0], [1, 0, 0, 0]
+    stored = metrics([step(k, speed=v, lane=lane) for k, (v, lane) in enumerate(zip(speeds, lanes, strict=True))])
+    old = {key: value for key, value in stored.items() if key not in ("keep_share", "reversed_changes",
+                                                                       "standing_time")}
+    backfill(old, {"lane": lanes, "action": [1] * 4, "speed": speeds}, DT)
+    assert old["standing_time"] == pytest.approx(2 * DT) and old["keep_share"] == 1.0 and old["reversed_changes"] == 0
+    kept = {"keep_share": 0.25, "reversed_changes": 3, "standing_time": 9.0}
+    backfill(kept, {"lane": lanes, "action": [1] * 4, "speed": speeds}, DT)
+    assert kept == {"keep_share": 0.25, "reversed_changes": 3, "standing_time": 9.0}
