@@ -34,6 +34,7 @@ dimensions, acceleration limits), their desired speeds and their drivers' models
     [drivers.highway]         # highway-env's IDM and MOBIL
     time_wanted = 1.0
     politeness = 0.5
+    clear_crashes = true      # crashed background vehicles leave the road (default: they stay, stopped)
 
 Every key is optional; an omitted one keeps the default traffic (:class:`larl.config.SumoConfig`,
 highway-env's ``IDMVehicle``). A variant applies to a simulator when it can express every field:
@@ -113,7 +114,8 @@ class SumoDrivers:
 
 @dataclass(frozen=True)
 class HighwayDrivers:
-    """highway-env background drivers (``IDMVehicle`` attributes); None keeps highway-env's."""
+    """highway-env background drivers (``IDMVehicle`` attributes, and what happens to those that
+    crash); None keeps highway-env's."""
 
     time_wanted: float | None = None  # [s] IDM desired time headway T (1.5)
     min_gap: float | None = None  # [m] IDM standstill bumper gap s0 (5: DISTANCE_WANTED 10 m centre to centre)
@@ -121,6 +123,9 @@ class HighwayDrivers:
     politeness: float | None = None  # [-] MOBIL politeness p (0)
     lane_change_min_acc_gain: float | None = None  # [m/s²] MOBIL Δa_th (0.2)
     lane_change_max_braking_imposed: float | None = None  # [m/s²] MOBIL b_safe (2)
+    # background vehicles that crash leave the road at once (None/False: they stay, stopped in their
+    # lane, for the rest of the episode, as highway-env's do)
+    clear_crashes: bool | None = None
 
 
 @dataclass(frozen=True)
@@ -257,6 +262,9 @@ def validate(variant: TrafficVariant) -> None:
             _positive(variant, f"drivers.highway.{name}", getattr(drivers, name), allow_zero=True)
         if drivers.politeness is not None and not 0 <= drivers.politeness <= 1:
             raise variant._error("drivers.highway.politeness", f"must be in [0, 1], got {drivers.politeness!r}")
+        if drivers.clear_crashes is not None and not isinstance(drivers.clear_crashes, bool):
+            raise variant._error("drivers.highway.clear_crashes", f"must be true or false, got "
+                                 f"{drivers.clear_crashes!r}")
 
 
 def _build(cls, data: dict, where: str, variant_name: str, source: str):
@@ -300,6 +308,8 @@ def from_dict(data: dict, source: str = "") -> TrafficVariant:
 def to_toml(variant: TrafficVariant) -> str:
     """The variant as a TOML file that :func:`load_variant` reads back equal."""
     def value(v) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
         return f'"{v}"' if isinstance(v, str) else repr(v)
 
     def table(header: str, obj) -> list[str]:

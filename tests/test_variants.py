@@ -64,6 +64,7 @@ def test_every_committed_variant_loads_and_round_trips(tmp_path):
     ('name = "x"\n[road]\nlane_width = 3.0\n[[vehicle_types]]\nname = "bus"\nshare = 1.0\nwidth = 3.2\n',
      "vehicle_types[0].width: 3.2 m is not narrower than the 3.0-m lane"),
     ('name = "x"\n[drivers.vissim]\ncc0 = 1.5\n', "unknown simulator 'vissim'"),
+    ('name = "x"\n[drivers.highway]\nclear_crashes = 1\n', "clear_crashes: must be true or false"),
     ('name = "x"\n[road\n', "not valid TOML"),
 ])
 def test_bad_files_name_the_field_and_the_file(tmp_path, text, message):
@@ -256,3 +257,24 @@ def test_the_env_passes_a_simulators_own_settings():
         LARLEnv("lane-3-density-1.0", simulator="sumo", simulator_settings={"stock_reversing": True})
     with pytest.raises(ValueError, match="IDM has no driver imperfection"):
         SumoConfig(sigma=0.5)
+
+
+def test_cleared_crashes_leave_highway_envs_road_and_change_nothing_else():
+    """lane-3-density-3.0, seed 100001: two background vehicles collide in the first 3 s (highway-env's
+    initial placement); by default they stay on the road, stopped; under ``cleared-crashes`` they
+    are gone, and a seed without a background crash runs exactly as in the default traffic."""
+    cleared = load_variant(VARIANTS / "cleared-crashes.toml")
+    assert cleared.unsupported_in("highway") is None and cleared.unsupported_in("sumo") is not None
+
+    def run(variant, seed: int, steps: int = 15):
+        env = LARLEnv("lane-3-density-3.0", simulator="highway", variant=variant)
+        env.reset(seed=seed)
+        for _ in range(steps):
+            env.step(1)
+        road = env.sim.env.unwrapped.road
+        return env.state, len(road.vehicles), sum(v.crashed for v in road.vehicles)
+
+    (_, count, crashed), (_, count_cleared, crashed_cleared) = run(None, 100001), run(cleared, 100001)
+    assert crashed >= 2 and crashed_cleared == 0 and count_cleared == count - crashed
+    default, cleared_state = run(None, 100000)[0], run(cleared, 100000)[0]
+    assert cleared_state == default

@@ -18,6 +18,9 @@ One documented deviation from stock highway-env: **no vehicle drives backwards**
 IDM vehicles stopped behind a closer leader roll back into the traffic behind them; here a
 braking command at standstill holds a vehicle at zero. The ego never reverses;
 ``stock_reversing=True`` restores highway-env's behaviour for the background vehicles.
+A traffic variant may also clear crashed background vehicles off the road
+(``[drivers.highway] clear_crashes``, :class:`larl.sims.highway_road.CrashClearing`); by
+default they stay, stopped in their lane, as in stock highway-env.
 
 Traffic variants (:mod:`larl.variants`): the road is built with the variant's lane width and
 speed limit; after highway-env's own placement (whose draws :func:`larl.sims.placement.initial_traffic`
@@ -189,6 +192,8 @@ class HighwaySimulator:
         # stateless subclasses: the same road, faster methods and no reversing
         road.__class__ = ForwardOnlyVectorisedRoad if self.vectorised_road else ForwardOnlyRoad
         road.ego, road.stock_reversing = self.env.unwrapped.vehicle, self.stock_reversing
+        drivers = None if self.variant is None else self.variant.highway
+        road.clear_crashes = bool(drivers is not None and drivers.clear_crashes)
         self._ids = {id(v): i for i, v in enumerate(road.vehicles)}
         return self.state()
 

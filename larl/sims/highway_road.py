@@ -116,12 +116,32 @@ class ForwardOnly:
                 vehicle.speed = 0.0
 
 
-class ForwardOnlyRoad(ForwardOnly, Road):
-    """highway-env's stock ``Road`` with :class:`ForwardOnly`."""
+class CrashClearing:
+    """Road mixin: with ``clear_crashes``, background vehicles that crash leave the road at once.
+
+    highway-env keeps a crashed vehicle in its lane, braking to a stop, for the rest of the episode
+    (``Vehicle.act``), and its IDM/MOBIL followers queue behind it for good: a kinematic bicycle at
+    standstill cannot steer out. At high densities the initial placement makes background vehicles
+    collide within the first seconds, so such a block decides much of a track's progress. Cleared,
+    they vanish after the simulation sub-step of the crash. Nothing is cleared once the ego has
+    crashed (the episode ends; its partner stays on the road).
+    """
+
+    ego = None
+    clear_crashes: bool = False
+
+    def step(self, dt: float) -> None:
+        super().step(dt)
+        if self.clear_crashes and not self.ego.crashed:
+            self.vehicles = [v for v in self.vehicles if v is self.ego or not v.crashed]
 
 
-class ForwardOnlyVectorisedRoad(ForwardOnly, VectorisedRoad):
-    """:class:`VectorisedRoad` with :class:`ForwardOnly`."""
+class ForwardOnlyRoad(CrashClearing, ForwardOnly, Road):
+    """highway-env's stock ``Road`` with :class:`ForwardOnly` (and :class:`CrashClearing`)."""
+
+
+class ForwardOnlyVectorisedRoad(CrashClearing, ForwardOnly, VectorisedRoad):
+    """:class:`VectorisedRoad` with :class:`ForwardOnly` (and :class:`CrashClearing`)."""
 
 
 def _scan(lane: StraightLane, s: float, candidates: list):
