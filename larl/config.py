@@ -147,6 +147,11 @@ TTC_CAP = 30.0
 REVERSAL_WINDOW = 5.0
 # [choice] the ego slower than this [m/s] (walking pace) stands: standing_time
 STANDSTILL_SPEED = 1.0
+# [choice] the failure taxonomy's two columns (larl/report.py): a failure within EARLY_FAILURE [s] on a
+# survivable spawn would be the planner's, not the spawn's; a successful track whose ego stood for
+# LONG_STAND [s] or more went nowhere
+EARLY_FAILURE = 2.0
+LONG_STAND = 10.0
 
 # --- larl's gap-acceptance rule decider (larl/deciders.py, ``rule``) ------------------------------
 @dataclass(frozen=True)

@@ -177,6 +177,12 @@ class DeciderInfo:
     # ``larl.train --method`` applies them, and a checkpoint trained otherwise is refused
     training: dict[str, object] = field(default_factory=dict)
 
+    @property
+    def planner_only(self) -> bool:
+        """The planner behind a fixed rule on lateral decisions: no model, no checkpoint (lane keep,
+        the rule decider): the baselines LA-RL must not fall behind, and what ``--warm-start`` imitates."""
+        return not self.checkpoint and not self.llm and self.actions == "lateral"
+
 
 def _policy(observation_space, action_space, checkpoint: Path | None, compile: bool) -> Decider:
     if checkpoint is None:

@@ -52,7 +52,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from larl.before_after import BEFORE_FILE  # noqa: E402
-from larl.config import REVERSAL_WINDOW, SIMULATORS  # noqa: E402
+from larl.config import EARLY_FAILURE, LONG_STAND, REVERSAL_WINDOW, SIMULATORS  # noqa: E402
 from larl.deciders import REGISTRY, decider_label  # noqa: E402
 from larl.evaluate import RUNS, read_run  # noqa: E402
 from larl.metrics import METRICS_VERSION, summarise_tracks  # noqa: E402
@@ -443,6 +443,24 @@ def paired_table(tracks: pd.DataFrame, sim: str, scenarios: list[str]) -> pd.Dat
     return pd.DataFrame(rows)
 
 
+def variant_paired_table(every_traffic: pd.DataFrame, scenarios: list[str]) -> pd.DataFrame:
+    """Under each traffic variant: every LA-RL method against every planner-only decider run under
+    the same variant, per simulator and scenario, on the same seeds (:func:`paired_table`'s columns)."""
+    baselines, frames = {info.label for info in REGISTRY.values() if info.planner_only}, []
+    for traffic, g in every_traffic[every_traffic["traffic"] != DEFAULT_TRAFFIC].groupby("traffic"):
+        for sim in dict.fromkeys(g["sim"]):
+            rows = paired_table(g, sim, scenarios)
+            if rows.empty:
+                continue
+            rows = rows[rows["A"].str.startswith("LA-RL") & rows["B"].isin(baselines)]
+            frames.append(rows.assign(**{"Simulator": sim, "Traffic variant": traffic}))
+    if not frames:
+        return pd.DataFrame()
+    table = pd.concat(frames, ignore_index=True)
+    return table[["Simulator", "Traffic variant", *[c for c in table.columns if c not in ("Simulator",
+                                                                                        "Traffic variant")]]]
+
+
 def safety_table(directory: Path = SAFETY_DIR) -> pd.DataFrame:
     """Per simulator, decider and family of the safety suite: cases, the oracle's avoidable ones,
     and collisions in the avoidable and in the unavoidable cases."""
@@ -459,10 +477,6 @@ def safety_table(directory: Path = SAFETY_DIR) -> pd.DataFrame:
                      "Collisions, unavoidable": int(g[~g["oracle_avoidable"]]["collision"].sum()),
                      "Unsolvable steps": int(g["unsolvable_steps"].sum())})
     return pd.DataFrame(rows)
-
-
-EARLY_FAILURE = 2.0  # [s] a failure this early on a survivable spawn would be the planner's, not the spawn's
-LONG_STAND = 10.0  # [s] a successful track whose ego stood this long (metrics.standing_time) went nowhere
 
 
 def taxonomy_table(tracks: pd.DataFrame, scenarios: list[str], dt: float = 0.2) -> pd.DataFrame:
@@ -521,6 +535,11 @@ def _shared_sections(every_traffic: pd.DataFrame, every_seed: pd.DataFrame, trac
                              "simulators: S.R. per traffic variant over the tracks run in both", out) + [""]
         figure = robustness_figure(seed0, hard, out)
         lines += [f"![{figure.stem}](eval/results/report/{figure.name})", ""]
+    varied_pairs = variant_paired_table(seed0, list(DENSITY_LABELS) + hard)
+    if not varied_pairs.empty:
+        lines += write_table("paired_variants", varied_pairs, "Paired comparisons under each traffic variant: "
+                             "LA-RL against the planner-only deciders on the same seeds (exact McNemar test on "
+                             "success, mean progress difference with a 95% bootstrap interval)", out) + [""]
     return lines
 
 

@@ -91,7 +91,7 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
             demonstrator = decider_info(args.warm_start)
         except ValueError as error:
             parser.error(f"--warm-start: {error}")
-        if demonstrator.checkpoint or demonstrator.llm or demonstrator.actions != "lateral":
+        if not demonstrator.planner_only:
             parser.error(f"--warm-start takes a planner-only decider on lateral actions, not {args.warm_start}")
     if args.resume:  # the run to continue: a missing or unreadable checkpoint fails here, before any writing
         if not args.out:

@@ -58,6 +58,27 @@ def test_report_compares_methods_pairwise_over_the_seeds_both_ran():
     assert paired_table(tracks, "sumo", ["lane-3-density-3.0"]).empty
 
 
+def test_under_a_traffic_variant_the_report_pairs_la_rl_with_the_planner_only_deciders_of_that_traffic():
+    import pandas as pd
+
+    from larl.report import variant_paired_table
+
+    def method(name: str, traffic: str, progress: float) -> pd.DataFrame:
+        return pd.DataFrame({"sim": "highway", "method": name, "scenario": "lane-3-density-3.0", "index": range(6),
+                             "traffic": traffic, "success": True, "progress": [progress + i for i in range(6)]})
+
+    tracks = pd.concat([method("LA-RL 1 Hz dwell", "cleared-crashes", 1100.0),
+                        method("Lane keep + MPC", "cleared-crashes", 1000.0),
+                        method("DQN (MLP)", "cleared-crashes", 900.0),  # not planner-only: no row
+                        method("Lane keep + MPC", "default", 500.0),  # another traffic: never paired with it
+                        method("LA-RL 1 Hz dwell", "default", 600.0)])
+    (row,) = variant_paired_table(tracks, ["lane-3-density-3.0"]).to_dict("records")
+    assert (row["Simulator"], row["Traffic variant"], row["A"], row["B"]) == (
+        "highway", "cleared-crashes", "LA-RL 1 Hz dwell", "Lane keep + MPC")
+    assert row["Paired tracks"] == 6 and row["Δ progress A − B [m] [95% CI]"] == "+100.0 [+100.0, +100.0]"
+    assert variant_paired_table(tracks[tracks["traffic"] == "default"], ["lane-3-density-3.0"]).empty
+
+
 def test_report_spreads_success_across_training_seeds():
     import pandas as pd
 
