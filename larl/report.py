@@ -418,8 +418,9 @@ def methods_table() -> pd.DataFrame:
 
 def paired_table(tracks: pd.DataFrame, sim: str, scenarios: list[str]) -> pd.DataFrame:
     """Every pair of methods on every scenario of ``sim``, over the tracks (seeds) both ran: success
-    rates, the exact McNemar test on success, and the mean progress difference with its 95 % paired
-    bootstrap interval (:mod:`larl.stats`)."""
+    rates, the exact McNemar test on success, the mean progress difference with its 95 % paired
+    bootstrap interval (:mod:`larl.stats`), and how many of each method's tracks succeeded with the
+    ego standing ``LONG_STAND`` or more (caught in a jam)."""
     rows = []
     t = tracks[tracks["sim"] == sim]
     for scenario in scenarios:
@@ -436,10 +437,13 @@ def paired_table(tracks: pd.DataFrame, sim: str, scenarios: list[str]) -> pd.Dat
                 only_a, only_b, p = mcnemar_exact(a["success"].astype(bool).tolist(),
                                                   b["success"].astype(bool).tolist())
                 mean, low, high = paired_difference(a["progress"], b["progress"])
+                stood_a, stood_b = (int((g["success"].astype(bool) & (g["standing_time"] >= LONG_STAND)).sum())
+                                    for g in (a, b))
                 rows.append({"Scenario": scenario, "A": first, "B": second, "Paired tracks": len(common),
                              "S.R. A / B [%]": f"{100 * a['success'].mean():.1f} / {100 * b['success'].mean():.1f}",
                              "Only A / only B succeeded": f"{only_a} / {only_b}", "McNemar p": f"{p:.3g}",
-                             "Δ progress A − B [m] [95% CI]": f"{mean:+.1f} [{low:+.1f}, {high:+.1f}]"})
+                             "Δ progress A − B [m] [95% CI]": f"{mean:+.1f} [{low:+.1f}, {high:+.1f}]",
+                             f"Succeeded, stood ≥ {LONG_STAND:g} s, A / B": f"{stood_a} / {stood_b}"})
     return pd.DataFrame(rows)
 
 

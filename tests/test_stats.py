@@ -48,13 +48,15 @@ def test_report_compares_methods_pairwise_over_the_seeds_both_ran():
 
     def method(name: str, indices: range, success: list[bool], progress: list[float]) -> pd.DataFrame:
         return pd.DataFrame({"sim": "highway", "method": name, "scenario": "lane-3-density-3.0",
-                             "index": list(indices), "success": success, "progress": progress})
+                             "index": list(indices), "success": success, "progress": progress,
+                             "standing_time": [12.0 if i == 5 else 0.0 for i in indices]})
 
     tracks = pd.concat([method("LA-RL", range(12), [True] * 12, [1100.0 + i for i in range(12)]),
                         method("Lane keep + MPC", range(10), [True] * 3 + [False] * 7, [1000.0] * 10)])
     (row,) = paired_table(tracks, "highway", ["lane-3-density-3.0"]).to_dict("records")
     assert row["Paired tracks"] == 10 and row["Only A / only B succeeded"] == "7 / 0"  # tracks 10, 11 unpaired
     assert row["McNemar p"] == f"{2 / 2 ** 7:.3g}" and row["Δ progress A − B [m] [95% CI]"].startswith("+104.5 [")
+    assert row["Succeeded, stood ≥ 10 s, A / B"] == "1 / 0"  # track 5: both stood 12 s; only A succeeded there
     assert paired_table(tracks, "sumo", ["lane-3-density-3.0"]).empty
 
 
@@ -65,7 +67,8 @@ def test_under_a_traffic_variant_the_report_pairs_la_rl_with_the_planner_only_de
 
     def method(name: str, traffic: str, progress: float) -> pd.DataFrame:
         return pd.DataFrame({"sim": "highway", "method": name, "scenario": "lane-3-density-3.0", "index": range(6),
-                             "traffic": traffic, "success": True, "progress": [progress + i for i in range(6)]})
+                             "traffic": traffic, "success": True, "progress": [progress + i for i in range(6)],
+                             "standing_time": 0.0})
 
     tracks = pd.concat([method("LA-RL 1 Hz dwell", "cleared-crashes", 1100.0),
                         method("Lane keep + MPC", "cleared-crashes", 1000.0),
