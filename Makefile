@@ -12,7 +12,7 @@ PIP := $(PY) -m pip
 	train-legal-three-lane train-legal-challenging eval-larl-legal train-commit-three-lane train-commit-challenging eval-larl-commit \
 	train-1hz-three-lane train-1hz-challenging eval-larl-1hz train-1hz-long-three-lane train-1hz-long-challenging \
 	eval-larl-1hz-long train-1hz-16k-three-lane train-1hz-16k-challenging eval-larl-1hz-16k \
-	train-1hz-dwell-three-lane train-1hz-dwell-challenging eval-larl-1hz-dwell
+	train-1hz-dwell-three-lane train-1hz-dwell-challenging eval-larl-1hz-dwell eval-cleared-crashes
 
 setup:
 	$(PYTHON) -m venv $(VENV)
@@ -210,6 +210,18 @@ eval-larl-seeds:
 	for seed in 1 2; do for p in $(PROTOCOLS); do $(EVAL) --decider $(METHOD) --compile --sim highway --protocol $$p \
 		--checkpoint eval/checkpoints/$(METHOD)-$$p-seed$$seed/checkpoints/last.pt || exit 1; \
 	done; done
+	$(PY) -m larl.report
+
+# highway-env with its crashed background vehicles cleared off the road (eval/variants/cleared-crashes.toml): lane keep
+# and the rule decider on both protocols, LA-RL 1 Hz dwell's shipped checkpoints (seed 0 on both protocols, the
+# challenging seeds 1 and 2) and LA-RL on the challenging protocol; the report's paired_variants table
+CLEARED = $(EVAL) --sim highway --variant eval/variants/cleared-crashes.toml
+eval-cleared-crashes:
+	for d in keep rule; do $(CLEARED) --decider $$d --protocol all || exit 1; done
+	for p in $(PROTOCOLS); do $(CLEARED) --decider larl-1hz-dwell --compile --protocol $$p || exit 1; done
+	for seed in 1 2; do $(CLEARED) --decider larl-1hz-dwell --compile --protocol challenging \
+		--checkpoint eval/checkpoints/larl-1hz-dwell-challenging-seed$$seed/checkpoints/last.pt || exit 1; done
+	$(CLEARED) --decider larl --compile --protocol challenging
 	$(PY) -m larl.report
 
 # the LA-RL reward on four fixed behaviours (keep, change once, change at every step, the rule decider) on 10

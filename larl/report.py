@@ -448,21 +448,28 @@ def paired_table(tracks: pd.DataFrame, sim: str, scenarios: list[str]) -> pd.Dat
 
 
 def variant_paired_table(every_traffic: pd.DataFrame, scenarios: list[str]) -> pd.DataFrame:
-    """Under each traffic variant: every LA-RL method against every planner-only decider run under
-    the same variant, per simulator and scenario, on the same seeds (:func:`paired_table`'s columns)."""
+    """Under each traffic variant: every LA-RL method, each training seed apart, against every
+    planner-only decider run under the same variant, per simulator and scenario, on the same seeds
+    (:func:`paired_table`'s columns)."""
     baselines, frames = {info.label for info in REGISTRY.values() if info.planner_only}, []
     for traffic, g in every_traffic[every_traffic["traffic"] != DEFAULT_TRAFFIC].groupby("traffic"):
-        for sim in dict.fromkeys(g["sim"]):
-            rows = paired_table(g, sim, scenarios)
-            if rows.empty:
-                continue
-            rows = rows[rows["A"].str.startswith("LA-RL") & rows["B"].isin(baselines)]
-            frames.append(rows.assign(**{"Simulator": sim, "Traffic variant": traffic}))
+        planner_only = g[g["method"].isin(baselines)]
+        for seed, learned in g[g["method"].str.startswith("LA-RL")].groupby("training_seed"):
+            for sim in dict.fromkeys(learned["sim"]):
+                rows = paired_table(pd.concat([learned, planner_only]), sim, scenarios)
+                if not rows.empty:
+                    rows = rows[rows["A"].str.startswith("LA-RL") & rows["B"].isin(baselines)]
+                    frames.append(rows.assign(**{"Simulator": sim, "Traffic variant": traffic,
+                                                 "Training seed": int(seed)}))
     if not frames:
         return pd.DataFrame()
+    order = {scenario: i for i, scenario in enumerate(scenarios)}
     table = pd.concat(frames, ignore_index=True)
-    return table[["Simulator", "Traffic variant", *[c for c in table.columns if c not in ("Simulator",
-                                                                                        "Traffic variant")]]]
+    table = table.sort_values(["Simulator", "Traffic variant", "Scenario", "A", "B", "Training seed"],
+                              key=lambda column: column.map(order) if column.name == "Scenario" else column,
+                              kind="stable")
+    first = ["Simulator", "Traffic variant", "Scenario", "A", "Training seed", "B"]
+    return table[first + [c for c in table.columns if c not in first]].reset_index(drop=True)
 
 
 def safety_table(directory: Path = SAFETY_DIR) -> pd.DataFrame:
@@ -539,11 +546,12 @@ def _shared_sections(every_traffic: pd.DataFrame, every_seed: pd.DataFrame, trac
                              "simulators: S.R. per traffic variant over the tracks run in both", out) + [""]
         figure = robustness_figure(seed0, hard, out)
         lines += [f"![{figure.stem}](eval/results/report/{figure.name})", ""]
-    varied_pairs = variant_paired_table(seed0, list(DENSITY_LABELS) + hard)
+    varied_pairs = variant_paired_table(every_traffic, list(DENSITY_LABELS) + hard)
     if not varied_pairs.empty:
         lines += write_table("paired_variants", varied_pairs, "Paired comparisons under each traffic variant: "
-                             "LA-RL against the planner-only deciders on the same seeds (exact McNemar test on "
-                             "success, mean progress difference with a 95% bootstrap interval)", out) + [""]
+                             "LA-RL (each training seed) against the planner-only deciders on the same seeds "
+                             "(exact McNemar test on success, mean progress difference with a 95% bootstrap "
+                             "interval)", out) + [""]
     return lines
 
 

@@ -65,20 +65,22 @@ def test_under_a_traffic_variant_the_report_pairs_la_rl_with_the_planner_only_de
 
     from larl.report import variant_paired_table
 
-    def method(name: str, traffic: str, progress: float) -> pd.DataFrame:
+    def method(name: str, traffic: str, progress: float, seed: int = 0) -> pd.DataFrame:
         return pd.DataFrame({"sim": "highway", "method": name, "scenario": "lane-3-density-3.0", "index": range(6),
                              "traffic": traffic, "success": True, "progress": [progress + i for i in range(6)],
-                             "standing_time": 0.0})
+                             "standing_time": 0.0, "training_seed": seed})
 
     tracks = pd.concat([method("LA-RL 1 Hz dwell", "cleared-crashes", 1100.0),
+                        method("LA-RL 1 Hz dwell", "cleared-crashes", 1050.0, seed=1),  # same tracks, own row
                         method("Lane keep + MPC", "cleared-crashes", 1000.0),
                         method("DQN (MLP)", "cleared-crashes", 900.0),  # not planner-only: no row
                         method("Lane keep + MPC", "default", 500.0),  # another traffic: never paired with it
                         method("LA-RL 1 Hz dwell", "default", 600.0)])
-    (row,) = variant_paired_table(tracks, ["lane-3-density-3.0"]).to_dict("records")
-    assert (row["Simulator"], row["Traffic variant"], row["A"], row["B"]) == (
-        "highway", "cleared-crashes", "LA-RL 1 Hz dwell", "Lane keep + MPC")
-    assert row["Paired tracks"] == 6 and row["Δ progress A − B [m] [95% CI]"] == "+100.0 [+100.0, +100.0]"
+    seed0, seed1 = variant_paired_table(tracks, ["lane-3-density-3.0"]).to_dict("records")
+    assert (seed0["Simulator"], seed0["Traffic variant"], seed0["A"], seed0["B"], seed0["Training seed"]) == (
+        "highway", "cleared-crashes", "LA-RL 1 Hz dwell", "Lane keep + MPC", 0)
+    assert seed0["Paired tracks"] == 6 and seed0["Δ progress A − B [m] [95% CI]"] == "+100.0 [+100.0, +100.0]"
+    assert seed1["Training seed"] == 1 and seed1["Δ progress A − B [m] [95% CI]"] == "+50.0 [+50.0, +50.0]"
     assert variant_paired_table(tracks[tracks["traffic"] == "default"], ["lane-3-density-3.0"]).empty
 
 
