@@ -28,7 +28,10 @@ simulator, decider, planner variant and the checkpoint's training reward); for e
 - ``robustness`` (with ``robustness_cross_sim`` and ``fig_robustness.png``): the runs under a
   traffic variant (:mod:`larl.robustness`), S.R. per simulator, method and variant on the
   challenging settings, the paired change against the default traffic (McNemar), and each
-  variant's cross-simulator gap; every other table holds the default traffic only;
+  variant's cross-simulator gap;
+- ``paired_variants``: under each traffic variant, LA-RL (each training seed) against lane keep and
+  the rule decider of the same variant (McNemar, paired progress); every other table holds the
+  default traffic only;
 - ``before_after``: success rates before the safety layer (metrics version 1, extracted from git
   by :mod:`larl.before_after`) and now, paired over the tracks in both.
 
@@ -72,6 +75,7 @@ REPORT = RUNS.parent / "report"
 DEFAULT_TRAFFIC = "default"  # the traffic column of runs without a traffic variant
 SHORT_LABELS = {"Lane keep + MPC": "keep", "Rule (gap acceptance) + MPC": "rule"}
 DENSITY_LABELS = {"lane-3-density-1.0": "Low", "lane-3-density-2.0": "Medium", "lane-3-density-3.0": "High"}
+VARIANT_BASELINES = ("keep", "rule")  # what LA-RL is paired with under a traffic variant
 SETTING_LABELS = {"lane-4-density-2.0": "L4-D2.0", "lane-5-density-2.5": "L5-D2.5", "lane-5-density-3.0": "L5-D3.0"}
 
 
@@ -448,10 +452,10 @@ def paired_table(tracks: pd.DataFrame, sim: str, scenarios: list[str]) -> pd.Dat
 
 
 def variant_paired_table(every_traffic: pd.DataFrame, scenarios: list[str]) -> pd.DataFrame:
-    """Under each traffic variant: every LA-RL method, each training seed apart, against every
-    planner-only decider run under the same variant, per simulator and scenario, on the same seeds
-    (:func:`paired_table`'s columns)."""
-    baselines, frames = {info.label for info in REGISTRY.values() if info.planner_only}, []
+    """Under each traffic variant: every LA-RL method, each training seed apart, against lane keep and
+    the rule decider run under the same variant (the planner-only deciders issue 16's acceptance
+    names), per simulator and scenario, on the same seeds (:func:`paired_table`'s columns)."""
+    baselines, frames = {decider_label(name) for name in VARIANT_BASELINES}, []
     for traffic, g in every_traffic[every_traffic["traffic"] != DEFAULT_TRAFFIC].groupby("traffic"):
         planner_only = g[g["method"].isin(baselines)]
         for seed, learned in g[g["method"].str.startswith("LA-RL")].groupby("training_seed"):
@@ -549,7 +553,7 @@ def _shared_sections(every_traffic: pd.DataFrame, every_seed: pd.DataFrame, trac
     varied_pairs = variant_paired_table(every_traffic, list(DENSITY_LABELS) + hard)
     if not varied_pairs.empty:
         lines += write_table("paired_variants", varied_pairs, "Paired comparisons under each traffic variant: "
-                             "LA-RL (each training seed) against the planner-only deciders on the same seeds "
+                             "LA-RL (each training seed) against lane keep and the rule decider on the same seeds "
                              "(exact McNemar test on success, mean progress difference with a 95% bootstrap "
                              "interval)", out) + [""]
     return lines

@@ -60,7 +60,7 @@ def test_report_compares_methods_pairwise_over_the_seeds_both_ran():
     assert paired_table(tracks, "sumo", ["lane-3-density-3.0"]).empty
 
 
-def test_under_a_traffic_variant_the_report_pairs_la_rl_with_the_planner_only_deciders_of_that_traffic():
+def test_under_a_traffic_variant_the_report_pairs_la_rl_with_lane_keep_and_the_rule_decider_of_that_traffic():
     import pandas as pd
 
     from larl.report import variant_paired_table
@@ -73,7 +73,8 @@ def test_under_a_traffic_variant_the_report_pairs_la_rl_with_the_planner_only_de
     tracks = pd.concat([method("LA-RL 1 Hz dwell", "cleared-crashes", 1100.0),
                         method("LA-RL 1 Hz dwell", "cleared-crashes", 1050.0, seed=1),  # same tracks, own row
                         method("Lane keep + MPC", "cleared-crashes", 1000.0),
-                        method("DQN (MLP)", "cleared-crashes", 900.0),  # not planner-only: no row
+                        method("DQN (MLP)", "cleared-crashes", 900.0),  # not a planner-only decider: no row
+                        method("SO-DM System", "cleared-crashes", 900.0),  # a paper baseline: no row
                         method("Lane keep + MPC", "default", 500.0),  # another traffic: never paired with it
                         method("LA-RL 1 Hz dwell", "default", 600.0)])
     seed0, seed1 = variant_paired_table(tracks, ["lane-3-density-3.0"]).to_dict("records")
