@@ -179,8 +179,8 @@ class DeciderInfo:
 
     @property
     def planner_only(self) -> bool:
-        """The planner behind a fixed rule on lateral decisions: no model, no checkpoint (lane keep,
-        the rule decider): the baselines LA-RL must not fall behind, and what ``--warm-start`` imitates."""
+        """The planner behind a fixed rule on lateral decisions, no model, no checkpoint (lane keep, the
+        rule decider, SO-DM, DRB-FSM): what ``larl.train --warm-start`` imitates."""
         return not self.checkpoint and not self.llm and self.actions == "lateral"
 
 
