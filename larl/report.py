@@ -420,11 +420,13 @@ def methods_table() -> pd.DataFrame:
                          for name, info in REGISTRY.items()])
 
 
-def paired_table(tracks: pd.DataFrame, sim: str, scenarios: list[str]) -> pd.DataFrame:
+def paired_table(tracks: pd.DataFrame, sim: str, scenarios: list[str],
+                 against: set[str] | None = None) -> pd.DataFrame:
     """Every pair of methods on every scenario of ``sim``, over the tracks (seeds) both ran: success
     rates, the exact McNemar test on success, the mean progress difference with its 95 % paired
     bootstrap interval (:mod:`larl.stats`), and how many of each method's tracks succeeded with the
-    ego standing ``LONG_STAND`` or more (caught in a jam)."""
+    ego standing ``LONG_STAND`` or more (caught in a jam). ``against``: only the pairs of a method
+    outside it (A) with one in it (B)."""
     rows = []
     t = tracks[tracks["sim"] == sim]
     for scenario in scenarios:
@@ -432,6 +434,8 @@ def paired_table(tracks: pd.DataFrame, sim: str, scenarios: list[str]) -> pd.Dat
         methods = sorted(dict.fromkeys(g["method"]), key=lambda m: not m.startswith("LA-RL"))  # LA-RL as A
         for i, first in enumerate(methods):
             for second in methods[i + 1:]:
+                if against is not None and (first in against or second not in against):
+                    continue
                 a = g[g["method"] == first].set_index("index")
                 b = g[g["method"] == second].set_index("index")
                 common = sorted(set(a.index) & set(b.index))
@@ -441,8 +445,8 @@ def paired_table(tracks: pd.DataFrame, sim: str, scenarios: list[str]) -> pd.Dat
                 only_a, only_b, p = mcnemar_exact(a["success"].astype(bool).tolist(),
                                                   b["success"].astype(bool).tolist())
                 mean, low, high = paired_difference(a["progress"], b["progress"])
-                stood_a, stood_b = (int((g["success"].astype(bool) & (g["standing_time"] >= LONG_STAND)).sum())
-                                    for g in (a, b))
+                stood_a, stood_b = (int((side["success"].astype(bool) & (side["standing_time"] >= LONG_STAND)).sum())
+                                    for side in (a, b))
                 rows.append({"Scenario": scenario, "A": first, "B": second, "Paired tracks": len(common),
                              "S.R. A / B [%]": f"{100 * a['success'].mean():.1f} / {100 * b['success'].mean():.1f}",
                              "Only A / only B succeeded": f"{only_a} / {only_b}", "McNemar p": f"{p:.3g}",
@@ -460,9 +464,8 @@ def variant_paired_table(every_traffic: pd.DataFrame, scenarios: list[str]) -> p
         planner_only = g[g["method"].isin(baselines)]
         for seed, learned in g[g["method"].str.startswith("LA-RL")].groupby("training_seed"):
             for sim in dict.fromkeys(learned["sim"]):
-                rows = paired_table(pd.concat([learned, planner_only]), sim, scenarios)
+                rows = paired_table(pd.concat([learned, planner_only]), sim, scenarios, against=baselines)
                 if not rows.empty:
-                    rows = rows[rows["A"].str.startswith("LA-RL") & rows["B"].isin(baselines)]
                     frames.append(rows.assign(**{"Simulator": sim, "Traffic variant": traffic,
                                                  "Training seed": int(seed)}))
     if not frames:

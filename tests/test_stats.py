@@ -58,6 +58,8 @@ def test_report_compares_methods_pairwise_over_the_seeds_both_ran():
     assert row["McNemar p"] == f"{2 / 2 ** 7:.3g}" and row["Δ progress A − B [m] [95% CI]"].startswith("+104.5 [")
     assert row["Succeeded, stood ≥ 10 s, A / B"] == "1 / 0"  # track 5: both stood 12 s; only A succeeded there
     assert paired_table(tracks, "sumo", ["lane-3-density-3.0"]).empty
+    assert len(paired_table(tracks, "highway", ["lane-3-density-3.0"], against={"Lane keep + MPC"})) == 1
+    assert paired_table(tracks, "highway", ["lane-3-density-3.0"], against={"LA-RL"}).empty  # LA-RL is A
 
 
 def test_under_a_traffic_variant_the_report_pairs_la_rl_with_lane_keep_and_the_rule_decider_of_that_traffic():
