@@ -166,6 +166,7 @@ class HighwaySimulator:
         self.variant = variant
         self.vectorised_road = vectorised_road
         self.stock_reversing = stock_reversing
+        self.clear_crashes = bool(variant is not None and variant.highway and variant.highway.clear_crashes)
         self.limits = ControlLimits.from_limits(control_limits)
         config = highway_env_config(scenario, {
             "type": "ContinuousAction", "acceleration_range": self.limits.accel_range,
@@ -192,8 +193,7 @@ class HighwaySimulator:
         # stateless subclasses: the same road, faster methods and no reversing
         road.__class__ = ForwardOnlyVectorisedRoad if self.vectorised_road else ForwardOnlyRoad
         road.ego, road.stock_reversing = self.env.unwrapped.vehicle, self.stock_reversing
-        drivers = None if self.variant is None else self.variant.highway
-        road.clear_crashes = bool(drivers is not None and drivers.clear_crashes)
+        road.clear_crashes = self.clear_crashes
         self._ids = {id(v): i for i, v in enumerate(road.vehicles)}
         return self.state()
 
