@@ -12,7 +12,7 @@ PIP := $(PY) -m pip
 	train-legal-three-lane train-legal-challenging eval-larl-legal train-commit-three-lane train-commit-challenging eval-larl-commit \
 	train-1hz-three-lane train-1hz-challenging eval-larl-1hz train-1hz-long-three-lane train-1hz-long-challenging \
 	eval-larl-1hz-long train-1hz-16k-three-lane train-1hz-16k-challenging eval-larl-1hz-16k \
-	train-1hz-dwell-three-lane train-1hz-dwell-challenging eval-larl-1hz-dwell eval-cleared-crashes
+	train-1hz-dwell-three-lane train-1hz-dwell-challenging eval-larl-1hz-dwell eval-cleared-crashes eval-pull-out
 
 setup:
 	$(PYTHON) -m venv $(VENV)
@@ -222,6 +222,15 @@ eval-cleared-crashes:
 	for seed in 1 2; do $(CLEARED) --decider larl-1hz-dwell --compile --protocol challenging \
 		--checkpoint eval/checkpoints/larl-1hz-dwell-challenging-seed$$seed/checkpoints/last.pt || exit 1; done
 	$(CLEARED) --decider larl --compile --protocol challenging
+	$(PY) -m larl.report
+
+# the pull-out planner (--planner pull-out, PlannerConfig in larl/config.py: a car's steering at low speed and a queue
+# gap, so a stopped ego can steer round a stopped vehicle): lane keep and the rule decider on both protocols, LA-RL 1 Hz
+# dwell's shipped seed-0 checkpoints (trained with the slack planner) on both; the report's paired tables
+PULL_OUT = $(EVAL) --sim highway --planner pull-out
+eval-pull-out:
+	for d in keep rule; do $(PULL_OUT) --decider $$d --protocol all || exit 1; done
+	for p in $(PROTOCOLS); do $(PULL_OUT) --decider larl-1hz-dwell --compile --protocol $$p || exit 1; done
 	$(PY) -m larl.report
 
 # the LA-RL reward on four fixed behaviours (keep, change once, change at every step, the rule decider) on 10

@@ -48,7 +48,7 @@ class PlannerActions:
         self.config = config
         self.planner = MPCDCBFPlanner(config)
         self.tracker = ReferenceTracker(config)
-        self.limits = (config.a_min, config.a_max, config.steer_max)
+        self.limits = (config.a_min, config.a_max, config.steer_limit)
 
     @property
     def target_lane(self) -> int:

@@ -318,6 +318,22 @@ class PlannerConfig:
     # [choice] r_roi: the lateral barrier switches on 5 m before the bodies overlap longitudinally,
     # one control step at 25 m/s closing speed.
     r_roi: float = 5.0  # [m]
+    # [choice] pull-out (the "pull-out" variant, beyond the paper). The steering, steering-rate and yaw bounds
+    # below are sized for 25-30 m/s; at a crawl they hold an ego stopped behind a stopped vehicle in its lane
+    # for good (scripted scenes, tests/test_planner.py: never out, at any gap of 2-20 m), where a real car
+    # steers round. The variant bounds the lateral acceleration v²δ/L and the lateral speed v·ψ instead, so
+    # both bounds grow as the speed falls (up to the caps; never below the fixed ones, which hold from
+    # 20 m/s up), and the steering rate with the steering bound (full lock to centre in 0.2 s at any
+    # speed); the bounds are taken at the speed of each solve. In lane keep a second barrier keeps the
+    # bumper gap to each leader ≥ queue_gap (binding below (queue_gap − r_lon)/α = 6 m/s): it stops there,
+    # room to steer out, instead of r_lon; during a lane change the leader's longitudinal barrier is released at
+    # the steps the plan puts the ego's body beside it (clear by r_lat), as the lateral barrier is for
+    # vehicles already beside it.
+    lateral_accel_max: float = 4.0  # [m/s²] a comfortable lateral acceleration (0.05 rad gives 6.25 at 25 m/s)
+    lateral_speed_max: float = 2.0  # [m/s] a brisk change's lateral speed (0.1 rad at 20 m/s)
+    pull_out_steer_max: float = 0.5  # [rad] the steering cap, ~30° (highway-env's own is 60°)
+    pull_out_yaw_max: float = 0.5  # [rad] the yaw cap
+    queue_gap: float = 8.0  # [m] a 5-m car turning at 0.5 rad is clear (2.3 m out) after ~5 m of travel
     # [choice] cut-in anticipation: a vehicle whose body, moving at its current lateral velocity,
     # would enter a lane within this time [s] already counts as that lane's leader for the
     # longitudinal barrier (a changing vehicle counts in both lanes it straddles).
@@ -365,6 +381,34 @@ class PlannerConfig:
             raise ValueError(f"unknown planning model {self.planning_model!r}; known: {', '.join(PLANNING_MODELS)}")
 
     @property
+    def pulls_out(self) -> bool:
+        """Whether the low-speed bounds and the queue gap of the "pull-out" variant apply."""
+        return self.variant == "pull-out"
+
+    def steer_bound(self, speed: float) -> float:
+        """|δ| bound [rad] of a solve at the ego's ``speed`` [m/s]."""
+        if not self.pulls_out:
+            return self.steer_max
+        return max(self.steer_max, min(self.pull_out_steer_max, self.lateral_accel_max * self.wheelbase
+                                       / max(speed, 1e-3) ** 2))
+
+    def steer_rate_bound(self, speed: float) -> float:
+        """|δ̇| bound [rad/s] of a solve at the ego's ``speed`` [m/s]: the steering bound's full lock to
+        centre always takes steer_max / steer_rate_max."""
+        return self.steer_rate_max * self.steer_bound(speed) / self.steer_max
+
+    def yaw_bound(self, speed: float) -> float:
+        """|ψ| bound [rad] of a solve at the ego's ``speed`` [m/s] (before widening to the committed yaw)."""
+        if not self.pulls_out:
+            return self.yaw_max
+        return max(self.yaw_max, min(self.pull_out_yaw_max, self.lateral_speed_max / max(speed, 1e-3)))
+
+    @property
+    def steer_limit(self) -> float:
+        """The largest steering [rad] any solve allows (the simulators' actuator range)."""
+        return self.steer_bound(0.0)
+
+    @property
     def slack_weights(self) -> tuple[tuple[float, float], tuple[float, float]]:
         """(quadratic, linear) slack weights after the variant's scaling."""
         scale = self.less_slack_scale if self.variant == "less-slack" else 1.0
@@ -373,7 +417,7 @@ class PlannerConfig:
         return quad, lin  # type: ignore[return-value]
 
 
-PLANNER_VARIANTS = ("slack", "less-slack", "hard")
+PLANNER_VARIANTS = ("slack", "less-slack", "hard", "pull-out")
 PLANNING_MODELS = ("bicycle-cog", "bicycle-rear")
 REWARDS = ("larl", "simple")
 SIMULATORS = ("highway", "sumo")  # the first is the paper's: cross-simulator tables compare the others with it

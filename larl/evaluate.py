@@ -33,7 +33,7 @@ from queue import Empty
 import numpy as np
 from tqdm import tqdm
 
-from larl.config import COMPILED_WEIGHTS, SIMULATORS, get_planner_config, get_scenario
+from larl.config import COMPILED_WEIGHTS, PLANNER_VARIANTS, SIMULATORS, get_planner_config, get_scenario
 from larl.deciders import DECIDERS, check_decider_checkpoint, decided_rows, decider_info, make_decider
 from larl.metrics import METRICS_VERSION, backfill, step_record, summarise_tracks, track_metrics
 from larl.oracle import spawn_survivable
@@ -424,7 +424,7 @@ def parse_args(argv: list[str] | None):
     parser.add_argument("--scenario", action="append", help="a scenario instead of a protocol (repeatable)")
     parser.add_argument("--tracks", type=int, default=None, help="only the first N tracks of each scenario")
     parser.add_argument("--planner", default=None,
-                        help="planner variant: slack, less-slack, hard (default: the decider's, slack for most)")
+                        help=f"planner variant: {', '.join(PLANNER_VARIANTS)} (default: the decider's, slack for most)")
     parser.add_argument("--duration", type=float, default=None, help="override the track duration [s]")
     parser.add_argument("--workers", type=int, default=1, help="parallel worker processes")
     parser.add_argument("--threads", type=int, default=0,

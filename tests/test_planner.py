@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT, PlannerConfig, get_planner_config
+from larl.config import ACTION_KEEP, ACTION_LEFT, ACTION_RIGHT, PLANNER_VARIANTS, PlannerConfig, get_planner_config
 from larl.env import LARLEnv
 from larl.planner.mpc_dcbf import MPCDCBFPlanner, build_qp
 from larl.planner.reference import ReferenceTracker
+from larl.scene import Actor, Scene
 from tests.conftest import place, scene, vehicle
 
 
@@ -105,10 +106,53 @@ def test_reference_target_lane_persists_and_illegal_changes_are_flagged():
 
 def test_variants_build_and_solve_every_name():
     state = scene(vehicle(0.0, 1, vid=0), vehicle(60.0, 1, vx=20.0, vid=1))
-    for variant in ("slack", "less-slack", "hard"):
+    for variant in PLANNER_VARIANTS:
         planner = MPCDCBFPlanner(get_planner_config(variant))
         tracker = ReferenceTracker(planner.config)
         tracker.reset(state)
         assert planner.plan(state, tracker.update(ACTION_KEEP, state)).diagnostics.solved
     with pytest.raises(ValueError):
         LARLEnv("lane-3-density-1.0", planner="no-such-variant")
+
+
+def _queue_then_change(sim: str, variant: str) -> tuple[float, list[float]]:
+    """Ego at 15 m/s, a vehicle stopped 60 m ahead in its lane (the middle one), the right lane free: 8 s of
+    lane keep, then a right change asked every step for 5 s. (Bumper gap [m] when the change is asked, the
+    ego's lateral positions [m] during it.)"""
+    env = LARLEnv("lane-3-density-1.0", simulator=sim, planner=variant)
+    env.reset_scene(Scene("queue", 3, 15.0, Actor(1, 100.0, 15.0), (Actor(1, 165.0, 0.0),)))
+    for _ in range(40):
+        _, _, terminated, _, info = env.step(ACTION_KEEP)
+        assert not terminated
+    gap, ys = info["leader_gap"], []
+    for _ in range(25):
+        _, _, terminated, _, info = env.step(ACTION_RIGHT)
+        assert not terminated and not info["collision"]
+        ys.append(env.state.ego.y)
+    env.close()
+    return gap, ys
+
+
+@pytest.mark.parametrize("sim", ["highway", "sumo"])
+def test_pull_out_variant_steers_round_a_stopped_vehicle_the_slack_planner_stays_behind(sim):
+    """The fixed steering and yaw bounds hold the ego behind a stopped vehicle; the pull-out variant stops
+    queue_gap behind it and reaches the next lane's centre (y = 8 m) within 5 s of the request."""
+    cfg = get_planner_config("pull-out")
+    gap, ys = _queue_then_change(sim, "pull-out")
+    assert gap >= cfg.queue_gap - 0.1
+    assert abs(ys[-1] - 8.0) < cfg.lane_reached_tol
+    gap, ys = _queue_then_change(sim, "slack")
+    assert gap < cfg.queue_gap - 1.0 and max(ys) < 6.0
+
+
+def test_pull_out_variant_is_the_slack_planner_at_speed():
+    """From 20 m/s up the pull-out variant's bounds are the fixed ones and the queue barrier is slack."""
+    state = scene(vehicle(0.0, 1, vx=25.0, vid=0), vehicle(40.0, 1, vx=20.0, vid=1), vehicle(-20.0, 2, vx=25.0, vid=2))
+    controls = []
+    for variant in ("slack", "pull-out"):
+        planner = MPCDCBFPlanner(get_planner_config(variant))
+        tracker = ReferenceTracker(planner.config)
+        tracker.reset(state)
+        plans = [planner.plan(state, tracker.update(action, state)) for action in (ACTION_KEEP, ACTION_RIGHT)]
+        controls.append([(p.control.acceleration, p.control.steering) for p in plans])
+    assert np.allclose(controls[0], controls[1], atol=1e-6)

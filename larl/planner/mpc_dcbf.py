@@ -23,6 +23,12 @@ The states are eliminated (condensed QP, 2N + 2 variables) and DAQP, a dense act
 solver, solves it. The operating point of the linearisation is the previous plan shifted by
 one step (or a constant-speed roll-out); the prediction integrates the plant's own Euler
 sub-steps. The yaw limit |ψ| ≤ ψ_max belongs to the state limits X.
+
+The "pull-out" variant (beyond the paper; :class:`larl.config.PlannerConfig`) takes the steering,
+steering-rate and yaw bounds of each solve from the ego's speed (bounds on the lateral acceleration and
+the lateral speed: they grow below 20 m/s), adds a second longitudinal barrier in lane keep that stops
+the ego ``queue_gap`` behind its leader, and during a lane change releases a leader's barrier at the steps
+the plan puts the ego's body beside it: an ego stopped behind a stopped vehicle can steer round it.
 """
 
 from __future__ import annotations
@@ -72,16 +78,20 @@ class QPLayout:
     # constraint rows g: per step k, (Δa, Δδ, v, ψ); then the barriers
     STEP_ROWS = ("du_accel", "du_steer", "speed", "yaw")
 
+    def step_rows(self, name: str) -> np.ndarray:
+        """Rows of g of the per-step constraint ``name`` (one of STEP_ROWS), k = 0..N−1 (bounds set per solve)."""
+        return np.arange(self.horizon) * len(self.STEP_ROWS) + self.STEP_ROWS.index(name)
+
     @property
-    def yaw_rows(self) -> np.ndarray:
-        """Rows of g bounding the yaw ψ_k+1 (widened per solve)."""
-        return np.arange(self.horizon) * len(self.STEP_ROWS) + self.STEP_ROWS.index("yaw")
+    def steer_columns(self) -> np.ndarray:
+        """Entries of z holding the steering δ_k, k = 0..N−1."""
+        return np.arange(self.horizon) * NU + 1
 
     # parameter vector: x0, u_prev, operating points, reference, leaders, lateral vehicles
     @property
     def leader_slot(self) -> int:
-        """(active, sign, r_i, x_i,0..N)"""
-        return self.horizon + 4
+        """(sign, r_i, x_i,0..N, active_0..N−1, queue)"""
+        return 2 * self.horizon + 4
 
     @property
     def lateral_slot(self) -> int:
@@ -208,16 +218,22 @@ def build_qp(config: PlannerConfig) -> CondensedQP:
         u_prev = u
     cost += config.s_terminal_yaw * xs[-1][3] ** 2
 
-    # longitudinal barriers: slot j = (active, sign, r_i, x_i,0..N)
+    # longitudinal barriers: slot j = (sign, r_i, x_i,0..N, active_0..N−1)
     leaders = parts["leaders"]
     for j in range(config.n_leaders):
         base = j * layout.leader_slot
-        active, sign, r_i = leaders[base], leaders[base + 1], leaders[base + 2]
-        h = [sign * (leaders[base + 3 + k] - xs[k][0]) - config.alpha * xs[k][2] - r_i for k in range(n + 1)]
+        sign, r_i = leaders[base], leaders[base + 1]
+        h = [sign * (leaders[base + 2 + k] - xs[k][0]) - config.alpha * xs[k][2] - r_i for k in range(n + 1)]
         for k in range(n):
-            g.append(active * (h[k + 1] - (1 - config.gamma_lon) * h[k]) + eps[0])
+            g.append(leaders[base + n + 3 + k] * (h[k + 1] - (1 - config.gamma_lon) * h[k]) + eps[0])
             lbg.append(0.0)
             ubg.append(math.inf)
+        if config.pulls_out:  # the queue gap: h_q = h + α v − (queue_gap − r_lon), where the queue flag is set
+            h_queue = [h[k] + config.alpha * xs[k][2] - (config.queue_gap - config.r_lon) for k in range(n + 1)]
+            for k in range(n):
+                g.append(leaders[base + 2 * n + 3] * (h_queue[k + 1] - (1 - config.gamma_lon) * h_queue[k]) + eps[0])
+                lbg.append(0.0)
+                ubg.append(math.inf)
     # lateral barriers: slot j = (sign, r_i, y_i,0..N, mask_0..N−1); the mask encodes the ROI test
     lateral = parts["lateral"]
     for j in range(config.n_lateral):
@@ -316,7 +332,7 @@ class MPCDCBFPlanner:
         qp = build_qp(self.config)
         self._lbg, self._ubg, self._lbz, self._ubz, self.layout = qp.lbg, qp.ubg, qp.lbz, qp.ubz, qp.layout
         self._rollout = ca.Function("rollout", [qp.z, qp.p], [qp.states])
-        self._yaw_rows = self.layout.yaw_rows
+        self._yaw_rows, self._steer_rate_rows = self.layout.step_rows("yaw"), self.layout.step_rows("du_steer")
         self._solver = qp_solver(qp, self.config)
         self.reset()
 
@@ -380,6 +396,18 @@ class MPCDCBFPlanner:
             found += [v for v in ahead(ref.target_lane) if v not in found][:1]
         return found[:self.config.n_leaders]
 
+    def leader_mask(self, ego: VehicleState, leader: VehicleState, x_bar: np.ndarray, ref: Reference) -> np.ndarray:
+        """Per step k = 0..N−1, whether the longitudinal barrier to ``leader`` holds from x_k to x_k+1: always,
+        or in the pull-out variant's lane changes only while the ego's planned body (the operating point's
+        ȳ_k+1) is not clear of the leader's laterally by both half widths and r_lat: a car steering round a
+        stopped one may pass it once beside it."""
+        n = self.config.horizon
+        if not (self.config.pulls_out and ref.changing):
+            return np.ones(n)
+        clear = ego.half_extent_y + leader.half_extent_y + self.config.r_lat
+        y_next = np.append(x_bar[1:, 1], x_bar[-1, 1])
+        return (np.abs(y_next - leader.y) < clear).astype(float)
+
     def parameters(self, state: TrafficState, ref: Reference) -> tuple[np.ndarray, int, int]:
         """Parameter vector p for ``state``; also returns the counts of active barriers."""
         cfg, n, dt = self.config, self.config.horizon, self.config.dt
@@ -395,9 +423,11 @@ class MPCDCBFPlanner:
         chosen = self.leaders(state, ref)
         for j, leader in enumerate(chosen):
             base = j * leader_slot
-            # active; the leader is ahead so |x − x_i| = x_i − x; its bumper-to-bumper distance
-            leaders[base:base + 3] = (1.0, 1.0, longitudinal_distance(ego, leader, cfg))
-            leaders[base + 3:base + leader_slot] = self.predict_x(leader, times)
+            # the leader is ahead so |x − x_i| = x_i − x; its bumper-to-bumper distance
+            leaders[base:base + 2] = (1.0, longitudinal_distance(ego, leader, cfg))
+            leaders[base + 2:base + n + 3] = self.predict_x(leader, times)
+            leaders[base + n + 3:base + 2 * n + 3] = self.leader_mask(ego, leader, x_bar, ref)
+            leaders[base + 2 * n + 3] = float(cfg.pulls_out and not ref.changing)
 
         lateral = np.zeros(cfg.n_lateral * lateral_slot)
         n_lateral = 0
@@ -419,10 +449,18 @@ class MPCDCBFPlanner:
         counts of active longitudinal and lateral barriers."""
         p, n_leaders, n_lateral = self.parameters(state, ref)
         z0 = self._z if self._z is not None else np.zeros(self.layout.n_z)
-        yaw_bound = max(self.config.yaw_max, abs(self.committed_yaw(p[2], p[3], self.u_prev[1])))
+        speed = p[2]
+        yaw_bound = max(self.config.yaw_bound(speed), abs(self.committed_yaw(speed, p[3], self.u_prev[1])))
         lbg, ubg = self._lbg.copy(), self._ubg.copy()
         lbg[self._yaw_rows], ubg[self._yaw_rows] = -yaw_bound, yaw_bound
-        return {"p": p, "x0": z0, "lbx": self._lbz, "ubx": self._ubz, "lbg": lbg, "ubg": ubg}, n_leaders, n_lateral
+        lbz, ubz = self._lbz, self._ubz
+        steer_bound = self.config.steer_bound(speed)
+        if steer_bound != self.config.steer_max:  # the pull-out variant below 20 m/s
+            lbz, ubz = lbz.copy(), ubz.copy()
+            lbz[self.layout.steer_columns], ubz[self.layout.steer_columns] = -steer_bound, steer_bound
+            rate = self.config.steer_rate_bound(speed) * self.config.dt
+            lbg[self._steer_rate_rows], ubg[self._steer_rate_rows] = -rate, rate
+        return {"p": p, "x0": z0, "lbx": lbz, "ubx": ubz, "lbg": lbg, "ubg": ubg}, n_leaders, n_lateral
 
     def _solve(self, state: TrafficState, ref: Reference) -> _Solution:
         """Solve the QP for ``(state, ref)`` without changing the planner's warm start."""
@@ -488,7 +526,7 @@ class MPCDCBFPlanner:
         limit (the linearisation can leave the ego slightly past the limit with steering on).
         """
         cfg = self.config
-        step = cfg.steer_rate_max * cfg.dt
+        step = cfg.steer_rate_bound(speed) * cfg.dt
         while steering * yaw >= 0 and steering != 0.0:  # steering still turns the ego further out
             steering -= math.copysign(min(step, abs(steering)), steering)  # the next control's ramp
             yaw += speed * math.sin(slip_angle(steering)) / (cfg.wheelbase / 2.0) * cfg.dt
