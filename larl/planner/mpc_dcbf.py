@@ -218,7 +218,7 @@ def build_qp(config: PlannerConfig) -> CondensedQP:
         u_prev = u
     cost += config.s_terminal_yaw * xs[-1][3] ** 2
 
-    # longitudinal barriers: slot j = (sign, r_i, x_i,0..N, active_0..N−1)
+    # longitudinal barriers: slot j = (sign, r_i, x_i,0..N, active_0..N−1, queue)
     leaders = parts["leaders"]
     for j in range(config.n_leaders):
         base = j * layout.leader_slot
