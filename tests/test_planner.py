@@ -156,3 +156,21 @@ def test_pull_out_variant_is_the_slack_planner_at_speed():
         plans = [planner.plan(state, tracker.update(action, state)) for action in (ACTION_KEEP, ACTION_RIGHT)]
         controls.append([(p.control.acceleration, p.control.steering) for p in plans])
     assert np.allclose(controls[0], controls[1], atol=1e-6)
+
+
+def test_pull_out_variant_releases_only_the_leaders_the_ego_leaves_behind():
+    """During a change the origin lane's leader is released at the steps the plan has the ego beside it;
+    the target lane's leader is held throughout (as by the slack planner)."""
+    planner = MPCDCBFPlanner(get_planner_config("pull-out"))
+    origin, target = vehicle(10.0, 1, vx=0.0, vid=1), vehicle(15.0, 2, vx=10.0, vid=2)
+    state = scene(vehicle(0.0, 1, vx=2.0, vid=0), origin, target)
+    tracker = ReferenceTracker(planner.config)
+    tracker.reset(state)
+    ref = tracker.update(ACTION_RIGHT, state)
+    n = planner.config.horizon
+    x_bar = np.zeros((n, 4))
+    x_bar[:, 1] = np.linspace(4.0, 8.0, n)  # a plan that takes the ego into lane 2
+    assert planner.leader_mask(state, target, x_bar, ref).all()
+    released = planner.leader_mask(state, origin, x_bar, ref)
+    assert released[0] == 1 and released[-1] == 0
+    assert MPCDCBFPlanner(PlannerConfig()).leader_mask(state, origin, x_bar, ref).all()  # slack: never

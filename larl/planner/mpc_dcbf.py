@@ -396,13 +396,14 @@ class MPCDCBFPlanner:
             found += [v for v in ahead(ref.target_lane) if v not in found][:1]
         return found[:self.config.n_leaders]
 
-    def leader_mask(self, ego: VehicleState, leader: VehicleState, x_bar: np.ndarray, ref: Reference) -> np.ndarray:
+    def leader_mask(self, state: TrafficState, leader: VehicleState, x_bar: np.ndarray, ref: Reference) -> np.ndarray:
         """Per step k = 0..N−1, whether the longitudinal barrier to ``leader`` holds from x_k to x_k+1: always,
-        or in the pull-out variant's lane changes only while the ego's planned body (the operating point's
-        ȳ_k+1) is not clear of the leader's laterally by both half widths and r_lat: a car steering round a
-        stopped one may pass it once beside it."""
-        n = self.config.horizon
-        if not (self.config.pulls_out and ref.changing):
+        or in the pull-out variant's lane changes, for a leader outside the target lane (one the ego leaves
+        behind), only while the ego's planned body (the operating point's ȳ_k+1) is not clear of the leader's
+        laterally by both half widths and r_lat: a car steering round a stopped one may pass it once beside it."""
+        n, ego = self.config.horizon, state.ego
+        if not (self.config.pulls_out and ref.changing) or ref.target_lane in state.lanes_occupied(
+                leader, self.config.cut_in_horizon):
             return np.ones(n)
         clear = ego.half_extent_y + leader.half_extent_y + self.config.r_lat
         y_next = np.append(x_bar[1:, 1], x_bar[-1, 1])
@@ -426,7 +427,7 @@ class MPCDCBFPlanner:
             # the leader is ahead so |x − x_i| = x_i − x; its bumper-to-bumper distance
             leaders[base:base + 2] = (1.0, longitudinal_distance(ego, leader, cfg))
             leaders[base + 2:base + n + 3] = self.predict_x(leader, times)
-            leaders[base + n + 3:base + 2 * n + 3] = self.leader_mask(ego, leader, x_bar, ref)
+            leaders[base + n + 3:base + 2 * n + 3] = self.leader_mask(state, leader, x_bar, ref)
             leaders[base + 2 * n + 3] = float(cfg.pulls_out and not ref.changing)
 
         lateral = np.zeros(cfg.n_lateral * lateral_slot)
