@@ -225,13 +225,14 @@ eval-cleared-crashes:
 	$(PY) -m larl.report
 
 # the pull-out planner (--planner pull-out, PlannerConfig in larl/config.py: a car's steering at low speed and a queue
-# gap, so a stopped ego can steer round a stopped vehicle): lane keep and the rule decider on both protocols, LA-RL 1 Hz
+# gap, so a stopped ego can steer round a stopped vehicle): lane keep, the rule decider and LA-RL 1 Hz
 # dwell's shipped checkpoints (trained with the slack planner: seed 0 on both, the challenging seeds 1 and 2); the
 # report's paired tables
 PULL_OUT = $(EVAL) --sim highway --planner pull-out
 eval-pull-out:
-	for d in keep rule; do $(PULL_OUT) --decider $$d --protocol all || exit 1; done
-	for p in $(PROTOCOLS); do $(PULL_OUT) --decider larl-1hz-dwell --compile --protocol $$p || exit 1; done
+	$(PULL_OUT) --decider keep --protocol all
+	for p in $(PROTOCOLS); do for d in rule "larl-1hz-dwell --compile"; do $(PULL_OUT) --decider $$d --protocol $$p \
+		|| exit 1; done; done
 	for seed in 1 2; do $(PULL_OUT) --decider larl-1hz-dwell --compile --protocol challenging \
 		--checkpoint eval/checkpoints/larl-1hz-dwell-challenging-seed$$seed/checkpoints/last.pt || exit 1; done
 	$(PY) -m larl.report
