@@ -320,8 +320,8 @@ class PlannerConfig:
     r_roi: float = 5.0  # [m]
     # [choice] pull-out (the "pull-out" variant, beyond the paper). The steering, steering-rate and yaw bounds
     # below are sized for 25-30 m/s; at a crawl they hold an ego stopped behind a stopped vehicle in its lane
-    # for good (scripted scenes, tests/test_planner.py: never out, at any gap of 2-20 m), where a real car
-    # steers round. The variant bounds the lateral acceleration v²δ/L and the lateral speed v·ψ instead, so
+    # for good (scripted scenes with gaps of 2-20 m: never out; tests/test_planner.py's queue scene), where a
+    # real car steers round. The variant bounds the lateral acceleration v²δ/L and the lateral speed v·ψ instead, so
     # both bounds grow as the speed falls (up to the caps; never below the fixed ones, which hold from
     # 20 m/s up), and the steering rate with the steering bound (full lock to centre in 0.2 s at any
     # speed); the bounds are taken at the speed of each solve. In lane keep a second barrier keeps the

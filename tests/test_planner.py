@@ -146,7 +146,7 @@ def test_pull_out_variant_steers_round_a_stopped_vehicle_the_slack_planner_stays
 
 
 def test_pull_out_variant_is_the_slack_planner_at_speed():
-    """From 20 m/s up the pull-out variant's bounds are the fixed ones and the queue barrier is slack."""
+    """From 20 m/s up the pull-out variant's bounds are the fixed ones and its queue barrier is inactive."""
     state = scene(vehicle(0.0, 1, vx=25.0, vid=0), vehicle(40.0, 1, vx=20.0, vid=1), vehicle(-20.0, 2, vx=25.0, vid=2))
     controls = []
     for variant in ("slack", "pull-out"):
