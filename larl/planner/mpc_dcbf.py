@@ -184,6 +184,12 @@ class CondensedQP(NamedTuple):
         return {"x": self.z, "p": self.p, "f": self.f, "g": self.g}
 
 
+def _dcbf_rows(h: list, masks: list, gamma: float, eps: ca.SX) -> list:
+    """The relaxed discrete barrier rows mask_k·(h_k+1 − (1 − γ) h_k) + ε ≥ 0, k = 0..N−1, of one barrier
+    h_0..h_N (a mask of 0 switches a step's row off)."""
+    return [masks[k] * (h[k + 1] - (1 - gamma) * h[k]) + eps for k in range(len(h) - 1)]
+
+
 def build_qp(config: PlannerConfig) -> CondensedQP:
     """The symbolic condensed QP of ``config`` (bounds as numpy arrays)."""
     n = config.horizon
@@ -219,31 +225,25 @@ def build_qp(config: PlannerConfig) -> CondensedQP:
     cost += config.s_terminal_yaw * xs[-1][3] ** 2
 
     # longitudinal barriers: slot j = (sign, r_i, x_i,0..N, active_0..N−1, queue)
-    leaders = parts["leaders"]
+    leaders, barriers = parts["leaders"], []
     for j in range(config.n_leaders):
         base = j * layout.leader_slot
         sign, r_i = leaders[base], leaders[base + 1]
         h = [sign * (leaders[base + 2 + k] - xs[k][0]) - config.alpha * xs[k][2] - r_i for k in range(n + 1)]
-        for k in range(n):
-            g.append(leaders[base + n + 3 + k] * (h[k + 1] - (1 - config.gamma_lon) * h[k]) + eps[0])
-            lbg.append(0.0)
-            ubg.append(math.inf)
+        barriers += _dcbf_rows(h, [leaders[base + n + 3 + k] for k in range(n)], config.gamma_lon, eps[0])
         if config.pulls_out:  # the queue gap: h_q = h + α v − (queue_gap − r_lon), where the queue flag is set
             h_queue = [h[k] + config.alpha * xs[k][2] - (config.queue_gap - config.r_lon) for k in range(n + 1)]
-            for k in range(n):
-                g.append(leaders[base + 2 * n + 3] * (h_queue[k + 1] - (1 - config.gamma_lon) * h_queue[k]) + eps[0])
-                lbg.append(0.0)
-                ubg.append(math.inf)
+            barriers += _dcbf_rows(h_queue, [leaders[base + 2 * n + 3]] * n, config.gamma_lon, eps[0])
     # lateral barriers: slot j = (sign, r_i, y_i,0..N, mask_0..N−1); the mask encodes the ROI test
     lateral = parts["lateral"]
     for j in range(config.n_lateral):
         base = j * layout.lateral_slot
         sign, r_i = lateral[base], lateral[base + 1]
         h = [sign * (xs[k][1] - lateral[base + 2 + k]) - r_i for k in range(n + 1)]
-        for k in range(n):
-            g.append(lateral[base + n + 3 + k] * (h[k + 1] - (1 - config.gamma_lat) * h[k]) + eps[1])
-            lbg.append(0.0)
-            ubg.append(math.inf)
+        barriers += _dcbf_rows(h, [lateral[base + n + 3 + k] for k in range(n)], config.gamma_lat, eps[1])
+    g += barriers
+    lbg += [0.0] * len(barriers)
+    ubg += [math.inf] * len(barriers)
 
     lbz, ubz = np.empty(layout.n_z), np.empty(layout.n_z)
     for k in range(n):
