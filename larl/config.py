@@ -8,7 +8,7 @@ one-line justification. All configs are frozen dataclasses; scenarios are looked
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 
 # --- vehicle geometry shared by the simulators (highway-env's Vehicle defaults) -------------
 VEHICLE_LENGTH = 5.0  # [m]  also the paper's L (Table I)
@@ -334,6 +334,12 @@ class PlannerConfig:
     pull_out_steer_max: float = 0.5  # [rad] the steering cap, ~30° (highway-env's own is 60°)
     pull_out_yaw_max: float = 0.5  # [rad] the yaw cap
     queue_gap: float = 8.0  # [m] a 5-m car turning at 0.5 rad is clear (2.3 m out) after ~5 m of travel
+    # A step left without a solution (its QP, and an abort's, infeasible) is solved once more with the yaw bound
+    # widened by yaw_retry_margin [rad]: the committed yaw the bound is widened to (a roll-out at constant speed)
+    # can fall short of the linearised model's, which speeds up within the step, and the speed-dependent bound
+    # tightens as the ego speeds up mid-change (short by 2·10⁻⁴ to 2·10⁻³ rad in the four pull-out tracks it
+    # ended; 0.005 rad ≈ 0.3°). Steps that solve are unchanged.
+    yaw_retry_margin: float = 0.005
     # [choice] cut-in anticipation: a vehicle whose body, moving at its current lateral velocity,
     # would enter a lane within this time [s] already counts as that lane's leader for the
     # longitudinal barrier (a changing vehicle counts in both lanes it straddles).
@@ -385,6 +391,12 @@ class PlannerConfig:
         """Whether the low-speed bounds and the queue gap of the "pull-out" variant apply."""
         return self.variant == "pull-out"
 
+    def record(self) -> dict[str, object]:
+        """The parameters that determine this variant's plans (the pull-out parameters only for that variant): an
+        evaluation's configuration, so that a parameter another variant adds leaves this one's runs resumable."""
+        fields = asdict(self)
+        return fields if self.pulls_out else {k: v for k, v in fields.items() if k not in PULL_OUT_PARAMETERS}
+
     def steer_bound(self, speed: float) -> float:
         """|δ| bound [rad] of a solve at the ego's ``speed`` [m/s]."""
         if not self.pulls_out:
@@ -418,6 +430,8 @@ class PlannerConfig:
 
 
 PLANNER_VARIANTS = ("slack", "less-slack", "hard", "pull-out")
+PULL_OUT_PARAMETERS = ("lateral_accel_max", "lateral_speed_max", "pull_out_steer_max", "pull_out_yaw_max", "queue_gap",
+                       "yaw_retry_margin")  # PlannerConfig's parameters that only the "pull-out" variant reads
 PLANNING_MODELS = ("bicycle-cog", "bicycle-rear")
 REWARDS = ("larl", "simple")
 SIMULATORS = ("highway", "sumo")  # the first is the paper's: cross-simulator tables compare the others with it

@@ -23,6 +23,9 @@ and the checkpoint checks use):
 - ``larl-1hz-dwell``: LA-RL 1 Hz whose decisions cannot start a lateral move within ``min_change_interval`` of
   the ego's last one (``dwell``, :class:`larl.decision_period.LateralDwell`): the moves R_exploration pays −r_exp as
   too soon do not happen, in training and in evaluation;
+- ``larl-1hz-dwell-pull-out``: LA-RL 1 Hz dwell trained (and evaluated) on the pull-out planner
+  (:class:`larl.config.PlannerConfig`: a car's steering at low speed and a queue gap), where a stopped ego
+  can steer round a stopped vehicle;
 - ``keep``: always lane keep (the planner alone, car-following);
 - ``rule``: a gap-acceptance overtaking rule — when the leader in the ego's lane is within
   ``RuleConfig.lookahead`` and slower than the ego, change to the adjacent lane (left first) whose
@@ -244,14 +247,19 @@ LEGAL_POLICY = {"gamma": LONG_HORIZON_GAMMA, "prompt": "informed", "legal_only":
 SLOW_POLICY = {**LEGAL_POLICY, "commit_changes": True, "decision_period": SLOW_DECISION_PERIOD}
 
 
-def _slow_info(name: str, gamma: float, timesteps: int | None = None, dwell: float = 0.0) -> DeciderInfo:
+def _slow_info(name: str, gamma: float, timesteps: int | None = None, dwell: float = 0.0,
+               planner: str = "slack") -> DeciderInfo:
     """A 1-Hz configuration (``SLOW_POLICY``) named ``LA-RL 1 Hz<name>``, trained with discount ``gamma`` and,
-    where given, for ``timesteps`` decisions (a part of its definition then) and with a ``dwell`` [s]."""
+    where given, for ``timesteps`` decisions (a part of its definition then), with a ``dwell`` [s] and on a
+    planner variant other than the paper's (trained and evaluated on it)."""
     budget = {} if timesteps is None else {"timesteps": timesteps}
+    own_planner = {} if planner == "slack" else {"planner": planner}
     label = f"decisions every 1 s, γ = {gamma:g}, informed prompt, no aborts" + (
         f", {timesteps:,} decisions" if budget else "") + (f", no move within {dwell:g} s of the last" if dwell else "")
-    return DeciderInfo(f"LA-RL 1 Hz{name} ({label})", _policy, checkpoint=True, llm=True, algo="ppo-llm",
-                       trainer=_llm_trainer, training={**SLOW_POLICY, "gamma": gamma, "dwell": dwell, **budget})
+    label += f", the {planner} planner" if own_planner else ""
+    return DeciderInfo(f"LA-RL 1 Hz{name} ({label})", _policy, checkpoint=True, llm=True, planner=planner,
+                       algo="ppo-llm", trainer=_llm_trainer,
+                       training={**SLOW_POLICY, "gamma": gamma, "dwell": dwell, **budget, **own_planner})
 
 
 REGISTRY: dict[str, DeciderInfo] = {
@@ -270,6 +278,8 @@ REGISTRY: dict[str, DeciderInfo] = {
     "larl-1hz-long": _slow_info(" long", SLOW_LONG_HORIZON_GAMMA),
     "larl-1hz-16k": _slow_info(" 16k", PPOConfig.gamma, SLOW_DOUBLE_BUDGET_TIMESTEPS),
     "larl-1hz-dwell": _slow_info(" dwell", PPOConfig.gamma, dwell=RewardConfig.min_change_interval),
+    "larl-1hz-dwell-pull-out": _slow_info(" dwell pull-out", PPOConfig.gamma, dwell=RewardConfig.min_change_interval,
+                                          planner="pull-out"),
     "keep": DeciderInfo("Lane keep + MPC", lambda *_: KeepDecider()),
     "rule": DeciderInfo("Rule (gap acceptance) + MPC", lambda *_: RuleDecider()),
     "so-dm": DeciderInfo("SO-DM System", _so_dm, planner="hard"),

@@ -18,7 +18,6 @@ scenario once more and writes a GIF (or MP4) and a snapshot strip of it (:mod:`l
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import gzip
 import hashlib
 import json
@@ -99,7 +98,7 @@ def run_config(spec: RunSpec, checkpoint: dict | None = None) -> dict:
         training = {key: checkpoint["config"]["args"][key] for key in ("reward", "planner", "scenario", "sim")}
         digest = hashlib.sha256(Path(spec.checkpoint).read_bytes()).hexdigest()[:16]
     config = {"sim": spec.sim, "decider": spec.decider, "planner_variant": spec.planner,
-              "planner": dataclasses.asdict(get_planner_config(spec.planner)),
+              "planner": get_planner_config(spec.planner).record(),
               "duration": spec.duration, "metrics_version": METRICS_VERSION, "offroad_fails": spec.offroad_fails,
               "checkpoint_sha256": digest, "checkpoint_training": training,
               "sumo": simulator_info(spec.sim).settings()}  # the key predates other simulators' settings

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from larl.config import SCENARIOS, PlannerConfig, get_scenario
+from larl.config import PULL_OUT_PARAMETERS, SCENARIOS, PlannerConfig, get_planner_config, get_scenario
 
 
 def test_paper_scenarios_exist_with_their_durations():
@@ -33,3 +33,12 @@ def test_planner_variants_and_slack_weights():
     assert quad == pytest.approx((1.0, 50.0)) and lin == pytest.approx((100.0, 100.0))
     with pytest.raises(ValueError, match="softest"):
         PlannerConfig(variant="softest")
+
+
+def test_a_planner_variant_records_only_the_parameters_it_reads():
+    """An evaluation's configuration holds the planner's record: a pull-out parameter changes the pull-out
+    variant's runs, never the slack planner's (whose runs stay resumable when one is added)."""
+    slack, pull_out = PlannerConfig().record(), get_planner_config("pull-out").record()
+    assert set(pull_out) - set(slack) == set(PULL_OUT_PARAMETERS)
+    assert PlannerConfig(queue_gap=3.0, yaw_retry_margin=0.0).record() == slack
+    assert get_planner_config("pull-out", queue_gap=3.0).record() != pull_out

@@ -225,3 +225,6 @@ def test_larl_1hz_dwell_drives_with_the_dwell_it_trained_with(tmp_path):
     assert (decider.period, decider.dwell) == (SLOW_DECISION_PERIOD, RewardConfig.min_change_interval)
     with pytest.raises(ValueError, match="dwell = 8.0; the larl-1hz decider is defined with dwell = 0.0"):
         check_decider_checkpoint("larl-1hz", checkpoint)  # LA-RL 1 Hz is defined without one
+    assert parse_args(["--method", "larl-1hz-dwell-pull-out"]).planner == "pull-out"
+    with pytest.raises(ValueError, match="planner = slack; the larl-1hz-dwell-pull-out decider .* = pull-out"):
+        check_decider_checkpoint("larl-1hz-dwell-pull-out", checkpoint)  # trained on the paper's planner

@@ -174,3 +174,15 @@ def test_pull_out_variant_releases_only_the_leaders_the_ego_leaves_behind():
     released = planner.leader_mask(state, origin, x_bar, ref)
     assert released[0] == 1 and released[-1] == 0
     assert MPCDCBFPlanner(PlannerConfig()).leader_mask(state, origin, x_bar, ref).all()  # slack: never
+
+
+@pytest.mark.parametrize("margin, unsolvable", [(0.0, True), (PlannerConfig().yaw_retry_margin, False)])
+def test_an_infeasible_yaw_bound_is_widened_once(margin, unsolvable):
+    """A committed pull-out track (the rule decider's lane-3-density-2.0 track 33, seed 100033): mid-change at
+    1.8 s the ego speeds up from 17.0 to 17.4 m/s, its yaw bound tightens below the yaw the linearised model
+    must pass through, and the QP is infeasible; solved again with the bound widened by yaw_retry_margin."""
+    env = LARLEnv("lane-3-density-2.0", planner=get_planner_config("pull-out", yaw_retry_margin=margin))
+    env.reset(seed=100033)
+    flags = [env.step(action)[4]["unsolvable"] for action in [ACTION_LEFT] + [ACTION_KEEP] * 8]
+    env.close()
+    assert flags[-1] is unsolvable and not any(flags[:-1])

@@ -22,7 +22,8 @@ observed speeds, stopping at zero speed) and constant lateral velocity over the 
 The states are eliminated (condensed QP, 2N + 2 variables) and DAQP, a dense active-set QP
 solver, solves it. The operating point of the linearisation is the previous plan shifted by
 one step (or a constant-speed roll-out); the prediction integrates the plant's own Euler
-sub-steps. The yaw limit |ψ| ≤ ψ_max belongs to the state limits X.
+sub-steps. The yaw limit |ψ| ≤ ψ_max belongs to the state limits X; each solve widens it to the yaw the
+ego has committed to (the pull-out variant solves an infeasible step once more with it widened a little more).
 
 The "pull-out" variant (beyond the paper; :class:`larl.config.PlannerConfig`) takes the steering,
 steering-rate and yaw bounds of each solve from the ego's speed (bounds on the lateral acceleration and
@@ -466,6 +467,20 @@ class MPCDCBFPlanner:
     def _solve(self, state: TrafficState, ref: Reference) -> _Solution:
         """Solve the QP for ``(state, ref)`` without changing the planner's warm start."""
         args, n_leaders, n_lateral = self.problem(state, ref)
+        return self._call(args, n_leaders, n_lateral)
+
+    def _with_wider_yaw(self, solution: _Solution) -> _Solution:
+        """``solution``'s QP solved again with its yaw bound widened by ``yaw_retry_margin``."""
+        args = solution.args
+        widened = {**args, "lbg": args["lbg"].copy(), "ubg": args["ubg"].copy()}
+        widened["lbg"][self._yaw_rows] -= self.config.yaw_retry_margin
+        widened["ubg"][self._yaw_rows] += self.config.yaw_retry_margin
+        retry = self._call(widened, solution.n_leaders, solution.n_lateral)
+        retry.solve_time += solution.solve_time
+        return retry
+
+    def _call(self, args: dict, n_leaders: int, n_lateral: int) -> _Solution:
+        """One call of the QP solver with the arguments ``args``."""
         warm_duals = {} if self._lam_g is None else {"lam_g0": self._lam_g}
         start = time.perf_counter()
         sol = self._solver(**args, **warm_duals)
@@ -483,7 +498,8 @@ class MPCDCBFPlanner:
 
         During a lane change, a plan that needs longitudinal slack (the target lane is blocked) is
         compared with a plan back to the origin lane; when that one needs less, the change is
-        aborted (``diagnostics.aborted``; the caller turns its reference around).
+        aborted (``diagnostics.aborted``; the caller turns its reference around). In the pull-out variant a
+        step left without a solution is solved once more with the yaw bound widened by ``yaw_retry_margin``.
         """
         solution = self._solve(state, ref)
         self.last_problem = solution.args  # the QP data of this step's reference (benchmarks replay it)
@@ -496,6 +512,8 @@ class MPCDCBFPlanner:
                                        alternative.slack_lon < solution.slack_lon - self.config.abort_slack_tol):
                 alternative.solve_time += solution.solve_time
                 solution, aborted = alternative, True
+        if not solution.solved and self.config.pulls_out:
+            solution = self._with_wider_yaw(solution)
         return self._commit(state, solution, aborted)
 
     def _commit(self, state: TrafficState, solution: _Solution, aborted: bool) -> Plan:
