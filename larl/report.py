@@ -55,7 +55,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from larl.before_after import BEFORE_FILE  # noqa: E402
-from larl.config import EARLY_FAILURE, LONG_STAND, REVERSAL_WINDOW, SIMULATORS  # noqa: E402
+from larl.config import EARLY_FAILURE, LONG_STAND, REVERSAL_WINDOW, SIMULATORS, PlannerConfig  # noqa: E402
 from larl.deciders import REGISTRY, decider_label  # noqa: E402
 from larl.evaluate import RUNS, read_run  # noqa: E402
 from larl.metrics import METRICS_VERSION, summarise_tracks  # noqa: E402
@@ -123,7 +123,8 @@ def load_tracks(runs: Path = RUNS, shortened: bool = False) -> pd.DataFrame:
                                  f"runs: {source[key].name} and {out.name}; remove one")
             source[key] = out
             rows.append({"sim": key[0], "method": key[1], "scenario": key[2], "index": key[3], "training_seed": seed,
-                         "traffic": traffic, "run": out.name,
+                         "traffic": traffic, "run": out.name, "decider": config["decider"],
+                         "planner": config.get("planner_variant", "slack"),
                          "checkpoint_sha256": config.get("checkpoint_sha256") or "", **t["metrics"]})
     return pd.DataFrame(rows)
 
@@ -420,6 +421,23 @@ def methods_table() -> pd.DataFrame:
                          for name, info in REGISTRY.items()])
 
 
+def readable_pairs(tracks: pd.DataFrame) -> set[frozenset[str]]:
+    """The method pairs the report's paired tables show: each method with lane keep and the rule decider on its
+    planner (on the paper's where those two have no run on it), and a decider (and checkpoint) run on two
+    planners with itself."""
+    runs = tracks[["method", "decider", "planner", "checkpoint_sha256"]].drop_duplicates()
+    baselines = runs[runs["decider"].isin(VARIANT_BASELINES)]
+    pairs = set()
+    for r in runs.itertuples():
+        on_its_planner = baselines[baselines["planner"] == r.planner]
+        if on_its_planner.empty:
+            on_its_planner = baselines[baselines["planner"] == PlannerConfig().variant]
+        itself = runs[(runs["decider"] == r.decider) & (runs["checkpoint_sha256"] == r.checkpoint_sha256)]
+        pairs |= {frozenset((r.method, other)) for other in [*on_its_planner["method"], *itself["method"]]
+                  if other != r.method}
+    return pairs
+
+
 def paired_table(tracks: pd.DataFrame, sim: str, scenarios: list[str],
                  against: set[str] | None = None) -> pd.DataFrame:
     """Every pair of methods on every scenario of ``sim``, over the tracks (seeds) both ran: success
@@ -602,11 +620,16 @@ def _simulator_sections(sim: str, agg: pd.DataFrame, tracks: pd.DataFrame, out: 
                              f"Table IV layout, lane-change intention, low density ({sim})", out) + [""]
     lines += write_table(f"table5_control_efficiency_{sim}", efficiency_table(a[a["scenario"].isin(hard)]),
                          f"Table V layout, control efficiency ({sim})", out) + [""]
-    paired = paired_table(tracks, sim, three + hard)
-    if not paired.empty:
-        lines += write_table(f"paired_{sim}", paired, f"Paired comparisons on the same seeds ({sim}): exact "
-                             "McNemar test on success, mean progress difference with a 95% bootstrap interval",
-                             out) + [""]
+    every_pair = paired_table(tracks, sim, three + hard)
+    if not every_pair.empty:
+        every_pair.to_csv(out / f"paired_{sim}_all.csv", index=False)
+        pairs = readable_pairs(t)
+        readable = every_pair[[frozenset(ab) in pairs for ab in zip(every_pair["A"], every_pair["B"], strict=True)]]
+        lines += write_table(f"paired_{sim}", readable,
+                             f"Paired comparisons on the same seeds ({sim}): exact McNemar test on success, mean "
+                             "progress difference with a 95% bootstrap interval; each method against lane keep and "
+                             "the rule decider on its planner, and against itself on another planner (every pair: "
+                             f"`paired_{sim}_all.csv`)", out) + [""]
     lines += write_table(f"taxonomy_{sim}", taxonomy_table(t, three + hard),
                          f"Failure taxonomy: failed tracks by class ({sim}; `larl.taxonomy`)", out) + [""]
     for path in figures(a, t, sim, out):

@@ -105,3 +105,23 @@ def test_report_spreads_success_across_training_seeds():
     assert row["Reversed ≤ 5 s per seed [% of L.C.]"] == "– / 5 / 5"  # 1 of 20 and 2 of 40; none changed: no share
     assert row["Lane keep per seed [% of decisions]"] == "100 / 90 / 80"
     assert seeds_table(run(0, 10)).empty  # one seed: no spread
+
+
+def test_the_report_pairs_each_method_with_the_planner_only_deciders_on_its_planner_and_with_itself():
+    import pandas as pd
+
+    from larl.report import readable_pairs
+
+    runs = pd.DataFrame([("LA-RL", "larl", "slack", "c0"), ("LA-RL pull-out", "larl", "pull-out", "c0"),
+                         ("LA-RL simple reward", "larl", "slack", "c1"), ("Lane keep + MPC", "keep", "slack", ""),
+                         ("Lane keep + MPC pull-out", "keep", "pull-out", ""), ("Rule", "rule", "slack", ""),
+                         ("SO-DM System", "so-dm", "hard", ""), ("DQN (MLP)", "dqn-mlp", "slack", "c2")],
+                        columns=["method", "decider", "planner", "checkpoint_sha256"])
+    pairs = readable_pairs(pd.concat([runs, runs]))  # a run's tracks: one row each
+    assert frozenset(("LA-RL pull-out", "Lane keep + MPC pull-out")) in pairs
+    assert frozenset(("LA-RL pull-out", "LA-RL")) in pairs  # one checkpoint on two planners
+    assert frozenset(("LA-RL pull-out", "LA-RL simple reward")) not in pairs  # another checkpoint
+    assert frozenset(("LA-RL pull-out", "Rule")) not in pairs  # the rule decider has no pull-out run
+    assert frozenset(("SO-DM System", "Rule")) in pairs  # no planner-only run on "hard": the paper's planner
+    assert frozenset(("DQN (MLP)", "SO-DM System")) not in pairs
+    assert frozenset(("Lane keep + MPC", "Rule")) in pairs and len(pairs) == 12
