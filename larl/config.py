@@ -8,7 +8,7 @@ one-line justification. All configs are frozen dataclasses; scenarios are looked
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 
 # --- vehicle geometry shared by the simulators (highway-env's Vehicle defaults) -------------
 VEHICLE_LENGTH = 5.0  # [m]  also the paper's L (Table I)
@@ -272,6 +272,9 @@ class RewardConfig:
 LATERAL_CANDIDATE_LANES = 1.5
 
 
+PULL_OUT = {"variant": "pull-out"}  # field metadata: a PlannerConfig parameter only the "pull-out" variant reads
+
+
 @dataclass(frozen=True)
 class PlannerConfig:
     variant: str = "slack"  # "slack" (paper), "less-slack" (ablation), "hard" (no slack)
@@ -329,17 +332,19 @@ class PlannerConfig:
     # room to steer out, instead of r_lon; during a lane change the leader's longitudinal barrier is released at
     # the steps the plan puts the ego's body beside it (clear by r_lat), as the lateral barrier is for
     # vehicles already beside it.
-    lateral_accel_max: float = 4.0  # [m/s²] a comfortable lateral acceleration (0.05 rad gives 6.25 at 25 m/s)
-    lateral_speed_max: float = 2.0  # [m/s] a brisk change's lateral speed (0.1 rad at 20 m/s)
-    pull_out_steer_max: float = 0.5  # [rad] the steering cap, ~30° (highway-env's own is 60°)
-    pull_out_yaw_max: float = 0.5  # [rad] the yaw cap
-    queue_gap: float = 8.0  # [m] a 5-m car turning at 0.5 rad is clear (2.3 m out) after ~5 m of travel
+    # [m/s²] a comfortable lateral acceleration (0.05 rad gives 6.25 at 25 m/s)
+    lateral_accel_max: float = field(default=4.0, metadata=PULL_OUT)
+    lateral_speed_max: float = field(default=2.0, metadata=PULL_OUT)  # [m/s] a brisk change's (0.1 rad at 20 m/s)
+    pull_out_steer_max: float = field(default=0.5, metadata=PULL_OUT)  # [rad] the steering cap, ~30° (highway-env: 60°)
+    pull_out_yaw_max: float = field(default=0.5, metadata=PULL_OUT)  # [rad] the yaw cap
+    # [m] a 5-m car turning at 0.5 rad is clear (2.3 m out) after ~5 m of travel
+    queue_gap: float = field(default=8.0, metadata=PULL_OUT)
     # A step left without a solution (its QP, and an abort's, infeasible) is solved once more with the yaw bound
     # widened by yaw_retry_margin [rad]: the committed yaw the bound is widened to (a roll-out at constant speed)
     # can fall short of the linearised model's, which speeds up within the step, and the speed-dependent bound
     # tightens as the ego speeds up mid-change (short by 2·10⁻⁴ to 2·10⁻³ rad in the four pull-out tracks it
     # ended; 0.005 rad ≈ 0.3°). Steps that solve are unchanged.
-    yaw_retry_margin: float = 0.005
+    yaw_retry_margin: float = field(default=0.005, metadata=PULL_OUT)
     # [choice] cut-in anticipation: a vehicle whose body, moving at its current lateral velocity,
     # would enter a lane within this time [s] already counts as that lane's leader for the
     # longitudinal barrier (a changing vehicle counts in both lanes it straddles).
@@ -394,8 +399,8 @@ class PlannerConfig:
     def record(self) -> dict[str, object]:
         """The parameters that determine this variant's plans (the pull-out parameters only for that variant): an
         evaluation's configuration, so that a parameter another variant adds leaves this one's runs resumable."""
-        fields = asdict(self)
-        return fields if self.pulls_out else {k: v for k, v in fields.items() if k not in PULL_OUT_PARAMETERS}
+        values = asdict(self)
+        return values if self.pulls_out else {k: v for k, v in values.items() if k not in PULL_OUT_PARAMETERS}
 
     def steer_bound(self, speed: float) -> float:
         """|δ| bound [rad] of a solve at the ego's ``speed`` [m/s]."""
@@ -430,8 +435,8 @@ class PlannerConfig:
 
 
 PLANNER_VARIANTS = ("slack", "less-slack", "hard", "pull-out")
-PULL_OUT_PARAMETERS = ("lateral_accel_max", "lateral_speed_max", "pull_out_steer_max", "pull_out_yaw_max", "queue_gap",
-                       "yaw_retry_margin")  # PlannerConfig's parameters that only the "pull-out" variant reads
+# PlannerConfig's parameters that only the "pull-out" variant reads (the fields marked PULL_OUT)
+PULL_OUT_PARAMETERS = tuple(f.name for f in fields(PlannerConfig) if f.metadata == PULL_OUT)
 PLANNING_MODELS = ("bicycle-cog", "bicycle-rear")
 REWARDS = ("larl", "simple")
 SIMULATORS = ("highway", "sumo")  # the first is the paper's: cross-simulator tables compare the others with it
