@@ -232,8 +232,8 @@ eval-cleared-crashes:
 
 # the pull-out planner (--planner pull-out, PlannerConfig in larl/config.py: a car's steering at low speed and a queue
 # gap, so a stopped ego can steer round a stopped vehicle): lane keep, the rule decider and LA-RL 1 Hz
-# dwell's shipped checkpoints (trained with the slack planner: seed 0 on both, the challenging seeds 1 and 2); the
-# report's paired tables
+# dwell's shipped checkpoints (trained with the slack planner: seed 0 on both, the challenging seeds 1 and 2); lane keep
+# and the rule decider in SUMO too (the baselines of larl-1hz-dwell-pull-out's SUMO rows); the report's paired tables
 PULL_OUT = $(EVAL) --sim highway --planner pull-out
 eval-pull-out:
 	$(PULL_OUT) --decider keep --protocol all
@@ -241,6 +241,7 @@ eval-pull-out:
 		|| exit 1; done; done
 	for seed in 1 2; do $(PULL_OUT) --decider larl-1hz-dwell --compile --protocol challenging \
 		--checkpoint eval/checkpoints/larl-1hz-dwell-challenging-seed$$seed/checkpoints/last.pt || exit 1; done
+	for d in keep rule; do $(EVAL) --sim sumo --planner pull-out --decider $$d --protocol all || exit 1; done
 	$(PY) -m larl.report
 
 # the LA-RL reward on four fixed behaviours (keep, change once, change at every step, the rule decider) on 10
