@@ -5,6 +5,10 @@ PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
+# pip's download retries (read by any pip version; older ones ignore the options they lack): CI once lost a
+# `make setup` to a casadi wheel whose download broke off at 69 of 93 MB six times in a row
+export PIP_RETRIES ?= 10
+export PIP_RESUME_RETRIES ?= 50
 
 .PHONY: setup test lint bench bench-core bench-policy bench-sims bench-eval sumo-networks eval-sumo eval-highway eval-cross \
 	eval-ablation eval-safety eval-robustness eval-larl eval-larl-seeds report train-three-lane train-challenging train-simple-reward train-baselines eval-baselines ship-checkpoints reward-ranking \
