@@ -17,7 +17,8 @@ export PIP_RESUME_RETRIES ?= 50
 	train-1hz-three-lane train-1hz-challenging eval-larl-1hz train-1hz-long-three-lane train-1hz-long-challenging \
 	eval-larl-1hz-long train-1hz-16k-three-lane train-1hz-16k-challenging eval-larl-1hz-16k \
 	train-1hz-dwell-three-lane train-1hz-dwell-challenging eval-larl-1hz-dwell eval-cleared-crashes eval-pull-out \
-	train-1hz-dwell-pull-out-three-lane train-1hz-dwell-pull-out-challenging eval-larl-1hz-dwell-pull-out
+	train-1hz-dwell-pull-out-three-lane train-1hz-dwell-pull-out-challenging eval-larl-1hz-dwell-pull-out \
+	train-1hz-room-three-lane train-1hz-room-challenging eval-larl-1hz-room
 
 setup:
 	$(PYTHON) -m venv $(VENV)
@@ -135,10 +136,11 @@ train-commit-three-lane train-commit-challenging: train-commit-%:
 # LA-RL 1 Hz (larl-1hz: LA-RL+ commit deciding once a second, γ = 0.8), SLOW_DECISION_TIMESTEPS decisions,
 # LA-RL 1 Hz long (larl-1hz-long: the same with γ = SLOW_LONG_HORIZON_GAMMA, a 10-s horizon) and LA-RL 1 Hz dwell
 # (larl-1hz-dwell: no lateral move within RewardConfig.min_change_interval of the last), and LA-RL 1 Hz dwell pull-out
-# (larl-1hz-dwell-pull-out: LA-RL 1 Hz dwell trained on the pull-out planner)
+# (larl-1hz-dwell-pull-out: LA-RL 1 Hz dwell trained on the pull-out planner), and LA-RL 1 Hz room (larl-1hz-room: LA-RL
+# 1 Hz dwell pull-out trained with the larl-room reward, r_exp only for a change toward more room)
 SLOW_TRAININGS = train-1hz-three-lane train-1hz-challenging train-1hz-long-three-lane train-1hz-long-challenging \
 	train-1hz-dwell-three-lane train-1hz-dwell-challenging train-1hz-dwell-pull-out-three-lane \
-	train-1hz-dwell-pull-out-challenging
+	train-1hz-dwell-pull-out-challenging train-1hz-room-three-lane train-1hz-room-challenging
 $(SLOW_TRAININGS): STEPS = $(shell $(PY) -c "from larl.config import SLOW_DECISION_TIMESTEPS as n; print(n)")
 train-1hz-three-lane train-1hz-challenging: train-1hz-%:
 	$(call train_method,larl-1hz,$*)
@@ -148,6 +150,8 @@ train-1hz-dwell-three-lane train-1hz-dwell-challenging: train-1hz-dwell-%:
 	$(call train_method,larl-1hz-dwell,$*)
 train-1hz-dwell-pull-out-three-lane train-1hz-dwell-pull-out-challenging: train-1hz-dwell-pull-out-%:
 	$(call train_method,larl-1hz-dwell-pull-out,$*)
+train-1hz-room-three-lane train-1hz-room-challenging: train-1hz-room-%:
+	$(call train_method,larl-1hz-room,$*)
 # LA-RL 1 Hz 16k (larl-1hz-16k): LA-RL 1 Hz's shipped checkpoint of the same seed (make train-1hz-<protocol>,
 # ship-checkpoints) trained on to SLOW_DOUBLE_BUDGET_TIMESTEPS decisions (with fresh Adam moments)
 DOUBLE_BUDGET_TRAININGS = train-1hz-16k-three-lane train-1hz-16k-challenging
@@ -204,13 +208,14 @@ ship-checkpoints:
 	$(call ship_method,larl-1hz-16k,train-1hz-16k)
 	$(call ship_method,larl-1hz-dwell,train-1hz-dwell)
 	$(call ship_method,larl-1hz-dwell-pull-out,train-1hz-dwell-pull-out)
+	$(call ship_method,larl-1hz-room,train-1hz-room)
 	$(PY) -m larl.ship runs/challenging__larl-simple-reward__seed0 eval/checkpoints/larl-simple-reward-challenging --replace
 
 # each protocol's shipped checkpoint (LA-RL's, or a named configuration's) on its protocol in both simulators; training seeds 1
 # and 2 in highway-env (eval-larl-seeds: their shipped files, eval/checkpoints/<METHOD>-<protocol>-seed<N>; METHOD=larl,
 # or a named configuration: make eval-larl-seeds METHOD=larl-1hz)
 eval-larl eval-larl-plus eval-larl-legal eval-larl-commit eval-larl-1hz eval-larl-1hz-long eval-larl-1hz-16k \
-	eval-larl-1hz-dwell eval-larl-1hz-dwell-pull-out: eval-%:
+	eval-larl-1hz-dwell eval-larl-1hz-dwell-pull-out eval-larl-1hz-room: eval-%:
 	for s in highway sumo; do for p in $(PROTOCOLS); do $(EVAL) --decider $* --compile --sim $$s --protocol $$p \
 		|| exit 1; done; done
 	$(PY) -m larl.report

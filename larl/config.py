@@ -244,6 +244,11 @@ class RewardConfig:
     # the new lane, the window in which the metrics call a return a reversal; at most 7 changes in a
     # 60-s track earn +r_exp (the paper's Table IV reports 2-4).
     min_change_interval: float = 8.0  # [s]
+    # [choice] the "larl-room" reward (beyond the paper, larl.reward.RoomReward) pays +r_exp only for a change toward
+    # a lane with more room ahead, −r_exp for another (a needless lateral move): room is the bumper gap to the lane's
+    # leader this long [s] on, at today's speeds (capped at perception_range), against the ego lane's. ~A change's
+    # duration (~2.5 s, above) plus a step: where the ego would be behind once it has crossed.
+    room_horizon: float = 3.0  # [s]
     c_pos: float = 5.0  # c_pos: overtake constant when N_a grows
     c_neg: float = 0.5  # c_neg: overtake constant when N_a shrinks
     r_c: float = -2.0  # r_c: collision reward
@@ -438,7 +443,7 @@ PLANNER_VARIANTS = ("slack", "less-slack", "hard", "pull-out")
 # PlannerConfig's parameters that only the "pull-out" variant reads (the fields marked PULL_OUT)
 PULL_OUT_PARAMETERS = tuple(f.name for f in fields(PlannerConfig) if f.metadata == PULL_OUT)
 PLANNING_MODELS = ("bicycle-cog", "bicycle-rear")
-REWARDS = ("larl", "simple")
+REWARDS = ("larl", "simple", "larl-room")  # larl.reward.REWARD_CLASSES
 SIMULATORS = ("highway", "sumo")  # the first is the paper's: cross-simulator tables compare the others with it
 
 

@@ -26,6 +26,8 @@ and the checkpoint checks use):
 - ``larl-1hz-dwell-pull-out``: LA-RL 1 Hz dwell trained (and evaluated) on the pull-out planner
   (:class:`larl.config.PlannerConfig`: a car's steering at low speed and a queue gap), where a stopped ego
   can steer round a stopped vehicle;
+- ``larl-1hz-room``: LA-RL 1 Hz dwell pull-out trained with the ``larl-room`` reward (:class:`larl.reward.RoomReward`:
+  R_exploration pays +r_exp only for a change toward a lane with more room ahead, −r_exp for another);
 - ``keep``: always lane keep (the planner alone, car-following);
 - ``rule``: a gap-acceptance overtaking rule — when the leader in the ego's lane is within
   ``RuleConfig.lookahead`` and slower than the ego, change to the adjacent lane (left first) whose
@@ -248,18 +250,20 @@ SLOW_POLICY = {**LEGAL_POLICY, "commit_changes": True, "decision_period": SLOW_D
 
 
 def _slow_info(name: str, gamma: float, timesteps: int | None = None, dwell: float = 0.0,
-               planner: str = "slack") -> DeciderInfo:
+               planner: str = "slack", reward: str = "") -> DeciderInfo:
     """A 1-Hz configuration (``SLOW_POLICY``) named ``LA-RL 1 Hz<name>``, trained with discount ``gamma`` and,
-    where given, for ``timesteps`` decisions (a part of its definition then), with a ``dwell`` [s] and on a
-    planner variant other than the paper's (trained and evaluated on it)."""
+    where given, for ``timesteps`` decisions (a part of its definition then), with a ``dwell`` [s], on a
+    planner variant other than the paper's (trained and evaluated on it) and with a ``reward`` other than LA-RL's."""
     budget = {} if timesteps is None else {"timesteps": timesteps}
     own_planner = {} if planner == "slack" else {"planner": planner}
+    own_reward = {"reward": reward} if reward else {}
     label = f"decisions every 1 s, γ = {gamma:g}, informed prompt, no aborts" + (
         f", {timesteps:,} decisions" if budget else "") + (f", no move within {dwell:g} s of the last" if dwell else "")
     label += f", the {planner} planner" if own_planner else ""
+    label += f", the {reward} reward" if own_reward else ""
     return DeciderInfo(f"LA-RL 1 Hz{name} ({label})", _policy, checkpoint=True, llm=True, planner=planner,
                        algo="ppo-llm", trainer=_llm_trainer,
-                       training={**SLOW_POLICY, "gamma": gamma, "dwell": dwell, **budget, **own_planner})
+                       training={**SLOW_POLICY, "gamma": gamma, "dwell": dwell, **budget, **own_planner, **own_reward})
 
 
 REGISTRY: dict[str, DeciderInfo] = {
@@ -280,6 +284,8 @@ REGISTRY: dict[str, DeciderInfo] = {
     "larl-1hz-dwell": _slow_info(" dwell", PPOConfig.gamma, dwell=RewardConfig.min_change_interval),
     "larl-1hz-dwell-pull-out": _slow_info(" dwell pull-out", PPOConfig.gamma, dwell=RewardConfig.min_change_interval,
                                           planner="pull-out"),
+    "larl-1hz-room": _slow_info(" room", PPOConfig.gamma, dwell=RewardConfig.min_change_interval, planner="pull-out",
+                                reward="larl-room"),
     "keep": DeciderInfo("Lane keep + MPC", lambda *_: KeepDecider()),
     "rule": DeciderInfo("Rule (gap acceptance) + MPC", lambda *_: RuleDecider()),
     "so-dm": DeciderInfo("SO-DM System", _so_dm, planner="hard"),

@@ -25,6 +25,10 @@ Definitions fixed here where the paper leaves them open (each marked in config.p
   ``min_change_interval`` after the previous lateral move (a change or an abort) started, and every
   abort of a change under way (by the opposite action or by the planner: a reversal). A policy that
   asks for a change at every step therefore earns at most what one change earns.
+- the "larl-room" reward (beyond the paper, :class:`RoomReward`): the same, except that a change earns +r_exp only
+  when it heads for a lane with more room ahead than the ego's (:func:`lane_room`); a change toward no more room is
+  a needless lateral move and earns −r_exp, as an oscillating one (whose penalties stay), so exploration pays for the
+  changes a driver makes to get on and charges the others.
 
 :class:`LARLReward` and :class:`SimpleReward` hold a reward's per-episode state; ``REWARD_CLASSES``
 maps the names ``EnvConfig.reward`` accepts to them.
@@ -93,6 +97,21 @@ def within_interval(time: float, last_move: float, interval: float) -> bool:
     return time - last_move < interval
 
 
+def lane_room(state: TrafficState, lane: int, config: RewardConfig) -> float:
+    """The room ahead of the ego in ``lane`` [m]: the bumper gap to the lane's leader (by occupancy) ``room_horizon``
+    seconds on at today's speeds, capped at ``perception_range`` (no leader: the cap)."""
+    leader = state.leader(lane, occupancy=True)
+    if leader is None:
+        return config.perception_range
+    gap, _ = longitudinal_gap_ttc(state.ego, leader)
+    return min(config.perception_range, gap + config.room_horizon * (leader.vx - state.ego.vx))
+
+
+def toward_room(state: TrafficState, config: RewardConfig) -> bool:
+    """Whether the ego's target lane has more room ahead (:func:`lane_room`) than the lane it is in."""
+    return lane_room(state, state.target_lane, config) > lane_room(state, state.lane_of(state.ego.y), config)
+
+
 class ExplorationTerm:
     """R_exploration over an episode: +r_exp when a lane change starts, −r_exp when it oscillates.
     ``too_soon``: whether the last step's change started within ``min_change_interval`` of the previous move."""
@@ -105,12 +124,14 @@ class ExplorationTerm:
         self._last_move = -math.inf  # [s] start of the last lateral move (a change or an abort)
         self.too_soon = False
 
-    def __call__(self, time: float, started_change: bool, aborted_change: bool) -> float:
-        """The term for a step ending at ``time`` [s] (a change may start and be aborted in one step)."""
+    def __call__(self, time: float, started_change: bool, aborted_change: bool, paid: bool = True) -> float:
+        """The term for a step ending at ``time`` [s] (a change may start and be aborted in one step);
+        ``paid``: whether a change started in time earns +r_exp rather than −r_exp (the "larl-room" reward: only
+        toward more room)."""
         value, r_exp = 0.0, self.config.r_exp
         self.too_soon = started_change and within_interval(time, self._last_move, self.config.min_change_interval)
         if started_change:
-            value += -r_exp if self.too_soon else r_exp
+            value += r_exp if paid and not self.too_soon else -r_exp
             self._last_move = time
         if aborted_change:
             value -= r_exp
@@ -185,6 +206,8 @@ def simple_reward(components: dict[str, float], config: RewardConfig) -> float:
 class LARLReward:
     """The paper's reward: per step, its named components and R."""
 
+    room_only = False  # R_exploration pays every change that starts in time
+
     def __init__(self, config: RewardConfig, scenario: ScenarioConfig, r_roi: float) -> None:
         self.config, self.r_roi = config, r_roi
         self.n_env = n_env(scenario, config)
@@ -199,9 +222,17 @@ class LARLReward:
         return self.exploration.too_soon
 
     def __call__(self, t: Transition) -> tuple[dict[str, float], float]:
-        exploration = self.exploration(t.state.time, t.started_change, t.aborted_change)
+        paid = not (self.room_only and t.started_change) or toward_room(t.state, self.config)
+        exploration = self.exploration(t.state.time, t.started_change, t.aborted_change, paid)
         components = larl_components(t.prev, t.state, t.collision, exploration, self.config, self.n_env, self.r_roi)
         return components, larl_reward(components, t.on_road, self.config)
+
+
+class RoomReward(LARLReward):
+    """The "larl-room" reward (beyond the paper): LA-RL's, with R_exploration +r_exp only for changes toward more
+    room (:func:`toward_room`), −r_exp for the others."""
+
+    room_only = True
 
 
 class SimpleReward:
@@ -220,4 +251,5 @@ class SimpleReward:
         return components, simple_reward(components, self.config)
 
 
-REWARD_CLASSES = {"larl": LARLReward, "simple": SimpleReward}  # by EnvConfig.reward (config.REWARDS)
+# by EnvConfig.reward (config.REWARDS)
+REWARD_CLASSES = {"larl": LARLReward, "simple": SimpleReward, "larl-room": RoomReward}

@@ -1,7 +1,8 @@
 """How the LA-RL reward ranks four fixed behaviours on the same seeds (issue: "a reward you can see").
 
 ``python -m larl.reward_ranking --scenario lane-3-density-2.0 --seeds 10`` drives each behaviour on
-the protocol's first seeds in highway-env and writes ``eval/results/reward_ranking.md``: the mean
+the protocol's first seeds in highway-env and writes ``eval/results/reward_ranking.md`` (``--reward larl-room``:
+``reward_ranking_larl-room.md``, the same with that reward, :class:`larl.reward.RoomReward`): the mean
 return, each reward component's mean sum per episode (before δ_scal), lane changes, distance and
 success. The behaviours:
 
@@ -98,9 +99,13 @@ def drive(env: LARLEnv, behaviour: Behaviour, start: TrafficState) -> dict[str, 
             "success": float(not info["collision"] and not info["offroad"])}
 
 
-def rank(scenario: str, seeds: list[int], behaviours: list[str]) -> pd.DataFrame:
+# the rewards made of LARL_COMPONENTS, by name (config.REWARDS) with their titles
+RANKED_REWARDS = {"larl": "LA-RL", "larl-room": "LA-RL room (r_exp only toward more room)"}
+
+
+def rank(scenario: str, seeds: list[int], behaviours: list[str], reward: str = "larl") -> pd.DataFrame:
     """One row per (behaviour, seed): the results of :func:`drive` (the same seeds for each behaviour)."""
-    env = LARLEnv(scenario)
+    env = LARLEnv(scenario, reward=reward)
     rows = []
     with tqdm(total=len(seeds) * len(behaviours), unit="episode", desc="reward ranking") as bar:
         for name in behaviours:
@@ -128,10 +133,11 @@ def against_keep(episodes: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def default_out(behaviours: list[str]) -> Path:
-    """``eval/results/reward_ranking.md`` for every behaviour, ``reward_ranking_<b1>_<b2>….md`` for a subset."""
+def default_out(behaviours: list[str], reward: str = "larl") -> Path:
+    """``eval/results/reward_ranking.md`` for every behaviour, ``reward_ranking_<b1>_<b2>….md`` for a subset, with
+    ``_<reward>`` before ``.md`` for a reward other than LA-RL's."""
     subset = "" if behaviours == list(BEHAVIOURS) else "_" + "_".join(behaviours)
-    return RESULTS / f"reward_ranking{subset}.md"
+    return RESULTS / f"reward_ranking{subset}{'' if reward == 'larl' else '_' + reward}.md"
 
 
 def main(argv: list[str] | None = None) -> pd.DataFrame:
@@ -140,23 +146,27 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser.add_argument("--seeds", type=int, default=10, help="the protocol's first N seeds")
     parser.add_argument("--behaviours", nargs="+", choices=list(BEHAVIOURS), default=list(BEHAVIOURS),
                         help="which fixed behaviours to drive (default: all)")
+    parser.add_argument("--reward", choices=list(RANKED_REWARDS), default="larl",
+                        help="the reward that ranks them (default: LA-RL's, the paper's)")
     parser.add_argument("--out", type=Path, help="default: eval/results/reward_ranking.md, or "
                         "reward_ranking_<behaviours>.md for a subset")
     args = parser.parse_args(argv)
     if args.seeds < 1:
         parser.error(f"--seeds must be >= 1, got {args.seeds}")
     behaviours = list(dict.fromkeys(args.behaviours))
-    out = args.out or default_out(behaviours)
+    out = args.out or default_out(behaviours, args.reward)
     seeds = list(all_seeds()[:args.seeds])
-    episodes = rank(args.scenario, seeds, behaviours)
+    episodes = rank(args.scenario, seeds, behaviours, args.reward)
     table = episodes.groupby("behaviour", sort=False).mean(numeric_only=True).drop(columns="seed")
     command = f"python -m larl.reward_ranking --scenario {args.scenario} --seeds {args.seeds}"
     if behaviours != list(BEHAVIOURS):
         command += " --behaviours " + " ".join(behaviours)
+    if args.reward != "larl":
+        command += f" --reward {args.reward}"
     if args.out is not None:
         command += f" --out {args.out}"
-    text = [f"# The LA-RL reward on {len(behaviours)} fixed behaviours: {args.scenario}, highway-env, "
-            f"seeds {seeds[0]}..{seeds[-1]}",
+    text = [f"# The {RANKED_REWARDS[args.reward]} reward on {len(behaviours)} fixed behaviours: {args.scenario}, "
+            f"highway-env, seeds {seeds[0]}..{seeds[-1]}",
             "", f"Produced by `{command}`. Means over the same {len(seeds)} seeds; components are sums per episode "
             "before δ_scal; the return is the sum of the scaled rewards R.", "",
             *markdown_table(table.round(3).reset_index()), ""]

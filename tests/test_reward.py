@@ -12,7 +12,9 @@ from larl.reward import (
     REWARD_CLASSES,
     ExplorationTerm,
     LARLReward,
+    RoomReward,
     Transition,
+    lane_room,
     larl_components,
     larl_reward,
     n_env,
@@ -82,6 +84,28 @@ def test_exploration_in_the_reward_comes_from_the_changes_started():
     assert reward.too_soon  # at the same time as the previous change
     reward.reset()
     assert reward(Transition(s, s, False, True, started_change=True))[0]["exploration"] == CFG.r_exp
+
+
+def test_room_reward_pays_only_a_change_toward_more_room():
+    """Behind a car 5 m/s slower 30 m ahead: a change to the empty lane 0 earns +r_exp, one to lane 2, whose leader
+    is 15 m ahead and as slow, earns −r_exp (LA-RL's reward pays both); too soon is still −r_exp."""
+    ego, leader = vehicle(0.0, 1, vx=25.0, vid=0), vehicle(30.0, 1, vx=20.0, vid=1)
+    close = vehicle(20.0, 2, vx=20.0, vid=2)
+    toward_free = scene(ego, leader, close, target_lane=0, time=0.2)
+    toward_close = scene(ego, leader, close, target_lane=2, time=0.2)
+    assert lane_room(toward_free, 1, CFG) == pytest.approx(30.0 - 5.0 + CFG.room_horizon * -5.0)
+    assert lane_room(toward_free, 0, CFG) == CFG.perception_range
+    assert lane_room(toward_free, 1, CFG) > lane_room(toward_free, 2, CFG)
+    scenario = get_scenario("lane-3-density-1.0")
+
+    def exploration(reward, state):
+        reward.reset()
+        return reward(Transition(state, state, False, True, started_change=True))[0]["exploration"]
+
+    room, paper = RoomReward(CFG, scenario, R_ROI), LARLReward(CFG, scenario, R_ROI)
+    assert exploration(room, toward_free) == exploration(paper, toward_free) == CFG.r_exp
+    assert exploration(room, toward_close) == -CFG.r_exp and exploration(paper, toward_close) == CFG.r_exp
+    assert room(Transition(toward_free, toward_free, False, True, started_change=True))[0]["exploration"] == -CFG.r_exp
 
 
 def test_overtake_reward_uses_c_pos_and_c_neg():
@@ -189,3 +213,4 @@ def test_a_subset_of_behaviours_gets_its_own_ranking_file():
 
     assert default_out(list(BEHAVIOURS)).name == "reward_ranking.md"
     assert default_out(["keep", "rule"]).name == "reward_ranking_keep_rule.md"
+    assert default_out(list(BEHAVIOURS), "larl-room").name == "reward_ranking_larl-room.md"

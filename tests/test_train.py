@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from larl.checkpoint import load_checkpoint
-from larl.config import LONG_HORIZON_GAMMA, PPOConfig, WarmStartConfig
+from larl.config import LONG_HORIZON_GAMMA, PPOConfig, RewardConfig, WarmStartConfig
 from larl.env import spaces
 from larl.paths import VARIANTS
 from larl.policy.actor_critic import load_policy
@@ -105,6 +105,7 @@ def test_training_runs_on_sumo_with_parallel_processes(tmp_path):
     (["--method", "larl-plus", "--warm-start", "rule"], "--warm-start rule contradicts --method larl-plus"),
     (["--method", "larl-plus", "--prompt", "informed"], "--prompt informed contradicts --method larl-plus"),
     (["--method", "larl-plus", "--legal-only"], "--legal-only True contradicts --method larl-plus"),
+    (["--method", "larl-1hz-room", "--reward", "larl"], "--reward larl contradicts --method larl-1hz-room"),
     (["--commit-changes"], "--commit-changes masks the abort of a change: it needs --legal-only"),
     (["--resume"], "--resume needs --out"),
     (["--resume", "--out", "no-such-run"], "no checkpoint at no-such-run/checkpoints/last.pt"),
@@ -124,6 +125,8 @@ def test_a_named_method_sets_the_options_that_define_it():
     assert (legal.gamma, legal.prompt, legal.legal_only) == (LONG_HORIZON_GAMMA, "informed", True)
     commit = parse_args(["--method", "larl-commit", *FAST])
     assert (commit.legal_only, commit.commit_changes, commit.prompt) == (True, True, "informed")
+    room = parse_args(["--method", "larl-1hz-room", *FAST])
+    assert (room.reward, room.planner, room.dwell) == ("larl-room", "pull-out", RewardConfig.min_change_interval)
     kwargs = trainer("ppo-llm").policy_kwargs
     assert kwargs(legal)["legal_only"] and not kwargs(args)["legal_only"]  # saved with the checkpoint
     args.vehicles_count, args.duration = 3, 2
