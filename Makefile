@@ -255,7 +255,10 @@ eval-pull-out:
 
 # the LA-RL reward on four fixed behaviours (keep, change once, change at every step, the rule decider) on 10
 # seeds (eval/results/reward_ranking.md), and lane keep against the rule decider on 100 (~35 min here;
-# reward_ranking_keep_rule.md): the same seeds for each
+# reward_ranking_keep_rule.md): the same seeds for each; then lane-4-density-2.0 (20 seeds) ranked by LA-RL's reward and by
+# larl-room's (LA-RL 1 Hz room's: r_exp only toward more room), reward_ranking_lane-4-density-2.0[_larl-room].md
 reward-ranking:
 	$(PY) -m larl.reward_ranking --scenario lane-3-density-2.0 --seeds 10
 	$(PY) -m larl.reward_ranking --scenario lane-3-density-2.0 --seeds 100 --behaviours keep rule
+	for r in larl larl-room; do $(PY) -m larl.reward_ranking --scenario lane-4-density-2.0 --seeds 20 --reward $$r \
+		--out eval/results/reward_ranking_lane-4-density-2.0$$([ $$r = larl ] || echo _$$r).md || exit 1; done
