@@ -230,7 +230,9 @@ class LARLReward:
 
 class RoomReward(LARLReward):
     """The "larl-room" reward (beyond the paper): LA-RL's, with R_exploration +r_exp only for changes toward more
-    room (:func:`toward_room`), −r_exp for the others."""
+    room (:func:`toward_room`), −r_exp for the others. A change the planner refuses at once (started and aborted in
+    one step, so the target lane is the ego's own again) is one of those, and its abort costs −r_exp more: −2 r_exp,
+    where LA-RL's reward nets 0."""
 
     room_only = True
 

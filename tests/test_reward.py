@@ -106,6 +106,10 @@ def test_room_reward_pays_only_a_change_toward_more_room():
     assert exploration(room, toward_free) == exploration(paper, toward_free) == CFG.r_exp
     assert exploration(room, toward_close) == -CFG.r_exp and exploration(paper, toward_close) == CFG.r_exp
     assert room(Transition(toward_free, toward_free, False, True, started_change=True))[0]["exploration"] == -CFG.r_exp
+    refused = scene(ego, leader, close, time=0.2)  # started and aborted in one step: the target lane is lane 1 again
+    room.reset()
+    assert room(Transition(refused, refused, False, True, started_change=True, aborted_change=True))[0][
+        "exploration"] == -2 * CFG.r_exp
 
 
 def test_overtake_reward_uses_c_pos_and_c_neg():
