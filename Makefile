@@ -260,5 +260,7 @@ eval-pull-out:
 reward-ranking:
 	$(PY) -m larl.reward_ranking --scenario lane-3-density-2.0 --seeds 10
 	$(PY) -m larl.reward_ranking --scenario lane-3-density-2.0 --seeds 100 --behaviours keep rule
-	for r in larl larl-room; do $(PY) -m larl.reward_ranking --scenario lane-4-density-2.0 --seeds 20 --reward $$r \
-		--out eval/results/reward_ranking_lane-4-density-2.0$$([ $$r = larl ] || echo _$$r).md || exit 1; done
+	$(PY) -m larl.reward_ranking --scenario lane-4-density-2.0 --seeds 20 \
+		--out eval/results/reward_ranking_lane-4-density-2.0.md
+	$(PY) -m larl.reward_ranking --scenario lane-4-density-2.0 --seeds 20 --reward larl-room \
+		--out eval/results/reward_ranking_lane-4-density-2.0_larl-room.md

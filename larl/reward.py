@@ -206,8 +206,6 @@ def simple_reward(components: dict[str, float], config: RewardConfig) -> float:
 class LARLReward:
     """The paper's reward: per step, its named components and R."""
 
-    room_only = False  # R_exploration pays every change that starts in time
-
     def __init__(self, config: RewardConfig, scenario: ScenarioConfig, r_roi: float) -> None:
         self.config, self.r_roi = config, r_roi
         self.n_env = n_env(scenario, config)
@@ -221,9 +219,12 @@ class LARLReward:
         """Whether the last step's change started too soon after the previous lateral move (−r_exp)."""
         return self.exploration.too_soon
 
+    def pays(self, t: Transition) -> bool:
+        """Whether a change that starts in ``t`` (in time) earns +r_exp: every one does."""
+        return True
+
     def __call__(self, t: Transition) -> tuple[dict[str, float], float]:
-        paid = not (self.room_only and t.started_change) or toward_room(t.state, self.config)
-        exploration = self.exploration(t.state.time, t.started_change, t.aborted_change, paid)
+        exploration = self.exploration(t.state.time, t.started_change, t.aborted_change, self.pays(t))
         components = larl_components(t.prev, t.state, t.collision, exploration, self.config, self.n_env, self.r_roi)
         return components, larl_reward(components, t.on_road, self.config)
 
@@ -234,7 +235,8 @@ class RoomReward(LARLReward):
     one step, so the target lane is the ego's own again) is one of those, and its abort costs −r_exp more: −2 r_exp,
     where LA-RL's reward nets 0."""
 
-    room_only = True
+    def pays(self, t: Transition) -> bool:
+        return not t.started_change or toward_room(t.state, self.config)
 
 
 class SimpleReward:

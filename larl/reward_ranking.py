@@ -149,7 +149,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser.add_argument("--reward", choices=list(RANKED_REWARDS), default="larl",
                         help="the reward that ranks them (default: LA-RL's, the paper's)")
     parser.add_argument("--out", type=Path, help="default: eval/results/reward_ranking.md, or "
-                        "reward_ranking_<behaviours>.md for a subset")
+                        "reward_ranking_<behaviours>.md for a subset, with _<reward> for a reward other than LA-RL's")
     args = parser.parse_args(argv)
     if args.seeds < 1:
         parser.error(f"--seeds must be >= 1, got {args.seeds}")
