@@ -18,7 +18,8 @@ export PIP_RESUME_RETRIES ?= 50
 	eval-larl-1hz-long train-1hz-16k-three-lane train-1hz-16k-challenging eval-larl-1hz-16k \
 	train-1hz-dwell-three-lane train-1hz-dwell-challenging eval-larl-1hz-dwell eval-cleared-crashes eval-pull-out \
 	train-1hz-dwell-pull-out-three-lane train-1hz-dwell-pull-out-challenging eval-larl-1hz-dwell-pull-out \
-	train-1hz-room-three-lane train-1hz-room-challenging eval-larl-1hz-room
+	train-1hz-room-three-lane train-1hz-room-challenging eval-larl-1hz-room \
+	train-1hz-flow-three-lane train-1hz-flow-challenging eval-larl-1hz-flow
 
 setup:
 	$(PYTHON) -m venv $(VENV)
@@ -137,10 +138,12 @@ train-commit-three-lane train-commit-challenging: train-commit-%:
 # LA-RL 1 Hz long (larl-1hz-long: the same with γ = SLOW_LONG_HORIZON_GAMMA, a 10-s horizon) and LA-RL 1 Hz dwell
 # (larl-1hz-dwell: no lateral move within RewardConfig.min_change_interval of the last), and LA-RL 1 Hz dwell pull-out
 # (larl-1hz-dwell-pull-out: LA-RL 1 Hz dwell trained on the pull-out planner), and LA-RL 1 Hz room (larl-1hz-room: LA-RL
-# 1 Hz dwell pull-out trained with the larl-room reward, r_exp only for a change toward more room)
+# 1 Hz dwell pull-out trained with the larl-room reward, r_exp only for a change toward more room), and LA-RL 1 Hz flow
+# (larl-1hz-flow: the same with the larl-flow reward, r_exp only toward more room into traffic no slower ahead)
 SLOW_TRAININGS = train-1hz-three-lane train-1hz-challenging train-1hz-long-three-lane train-1hz-long-challenging \
 	train-1hz-dwell-three-lane train-1hz-dwell-challenging train-1hz-dwell-pull-out-three-lane \
-	train-1hz-dwell-pull-out-challenging train-1hz-room-three-lane train-1hz-room-challenging
+	train-1hz-dwell-pull-out-challenging train-1hz-room-three-lane train-1hz-room-challenging \
+	train-1hz-flow-three-lane train-1hz-flow-challenging
 $(SLOW_TRAININGS): STEPS = $(shell $(PY) -c "from larl.config import SLOW_DECISION_TIMESTEPS as n; print(n)")
 train-1hz-three-lane train-1hz-challenging: train-1hz-%:
 	$(call train_method,larl-1hz,$*)
@@ -152,6 +155,8 @@ train-1hz-dwell-pull-out-three-lane train-1hz-dwell-pull-out-challenging: train-
 	$(call train_method,larl-1hz-dwell-pull-out,$*)
 train-1hz-room-three-lane train-1hz-room-challenging: train-1hz-room-%:
 	$(call train_method,larl-1hz-room,$*)
+train-1hz-flow-three-lane train-1hz-flow-challenging: train-1hz-flow-%:
+	$(call train_method,larl-1hz-flow,$*)
 # LA-RL 1 Hz 16k (larl-1hz-16k): LA-RL 1 Hz's shipped checkpoint of the same seed (make train-1hz-<protocol>,
 # ship-checkpoints) trained on to SLOW_DOUBLE_BUDGET_TIMESTEPS decisions (with fresh Adam moments)
 DOUBLE_BUDGET_TRAININGS = train-1hz-16k-three-lane train-1hz-16k-challenging
@@ -209,13 +214,14 @@ ship-checkpoints:
 	$(call ship_method,larl-1hz-dwell,train-1hz-dwell)
 	$(call ship_method,larl-1hz-dwell-pull-out,train-1hz-dwell-pull-out)
 	$(call ship_method,larl-1hz-room,train-1hz-room)
+	$(call ship_method,larl-1hz-flow,train-1hz-flow)
 	$(PY) -m larl.ship runs/challenging__larl-simple-reward__seed0 eval/checkpoints/larl-simple-reward-challenging --replace
 
 # each protocol's shipped checkpoint (LA-RL's, or a named configuration's) on its protocol in both simulators; training seeds 1
 # and 2 in highway-env (eval-larl-seeds: their shipped files, eval/checkpoints/<METHOD>-<protocol>-seed<N>; METHOD=larl,
 # or a named configuration: make eval-larl-seeds METHOD=larl-1hz)
 eval-larl eval-larl-plus eval-larl-legal eval-larl-commit eval-larl-1hz eval-larl-1hz-long eval-larl-1hz-16k \
-	eval-larl-1hz-dwell eval-larl-1hz-dwell-pull-out eval-larl-1hz-room: eval-%:
+	eval-larl-1hz-dwell eval-larl-1hz-dwell-pull-out eval-larl-1hz-room eval-larl-1hz-flow: eval-%:
 	for s in highway sumo; do for p in $(PROTOCOLS); do $(EVAL) --decider $* --compile --sim $$s --protocol $$p \
 		|| exit 1; done; done
 	$(PY) -m larl.report
@@ -256,7 +262,8 @@ eval-pull-out:
 # the LA-RL reward on four fixed behaviours (keep, change once, change at every step, the rule decider) on 10
 # seeds (eval/results/reward_ranking.md), and lane keep against the rule decider on 100 (~35 min here;
 # reward_ranking_keep_rule.md): the same seeds for each; then lane-4-density-2.0 (20 seeds) ranked by LA-RL's reward and by
-# larl-room's (LA-RL 1 Hz room's: r_exp only toward more room), reward_ranking_lane-4-density-2.0[_larl-room].md
+# larl-room's (LA-RL 1 Hz room's: r_exp only toward more room) and larl-flow's (LA-RL 1 Hz flow's: only toward more room,
+# traffic ahead no slower), reward_ranking_lane-4-density-2.0[_larl-room|_larl-flow].md
 reward-ranking:
 	$(PY) -m larl.reward_ranking --scenario lane-3-density-2.0 --seeds 10
 	$(PY) -m larl.reward_ranking --scenario lane-3-density-2.0 --seeds 100 --behaviours keep rule
@@ -264,3 +271,5 @@ reward-ranking:
 		--out eval/results/reward_ranking_lane-4-density-2.0.md
 	$(PY) -m larl.reward_ranking --scenario lane-4-density-2.0 --seeds 20 --reward larl-room \
 		--out eval/results/reward_ranking_lane-4-density-2.0_larl-room.md
+	$(PY) -m larl.reward_ranking --scenario lane-4-density-2.0 --seeds 20 --reward larl-flow \
+		--out eval/results/reward_ranking_lane-4-density-2.0_larl-flow.md

@@ -249,6 +249,11 @@ class RewardConfig:
     # leader this long [s] on, at today's speeds (capped at perception_range), against the ego lane's. ~A change's
     # duration (~2.5 s, above) plus a step: where the ego would be behind once it has crossed.
     room_horizon: float = 3.0  # [s]
+    # [choice] the "larl-flow" reward (beyond the paper, larl.reward.FlowReward) pays +r_exp only for a change the
+    # larl-room reward pays (toward more room) into traffic no slower ahead than the ego lane's, by at most this
+    # [m/s]: the flow is the mean speed vx of a lane's vehicles within perception_range ahead (none: v_max). 1 m/s:
+    # ~60 m in a 60-s track, above a few-vehicle mean's noise at equal flows.
+    flow_margin: float = 1.0  # [m/s]
     c_pos: float = 5.0  # c_pos: overtake constant when N_a grows
     c_neg: float = 0.5  # c_neg: overtake constant when N_a shrinks
     r_c: float = -2.0  # r_c: collision reward
@@ -443,7 +448,7 @@ PLANNER_VARIANTS = ("slack", "less-slack", "hard", "pull-out")
 # PlannerConfig's parameters that only the "pull-out" variant reads (the fields marked PULL_OUT)
 PULL_OUT_PARAMETERS = tuple(f.name for f in fields(PlannerConfig) if f.metadata == PULL_OUT)
 PLANNING_MODELS = ("bicycle-cog", "bicycle-rear")
-REWARDS = ("larl", "simple", "larl-room")  # larl.reward.REWARD_CLASSES
+REWARDS = ("larl", "simple", "larl-room", "larl-flow")  # larl.reward.REWARD_CLASSES
 SIMULATORS = ("highway", "sumo")  # the first is the paper's: cross-simulator tables compare the others with it
 
 

@@ -28,6 +28,8 @@ and the checkpoint checks use):
   can steer round a stopped vehicle;
 - ``larl-1hz-room``: LA-RL 1 Hz dwell pull-out trained with the ``larl-room`` reward (:class:`larl.reward.RoomReward`:
   R_exploration pays +r_exp only for a change toward a lane with more room ahead, −r_exp for another);
+- ``larl-1hz-flow``: the same with the ``larl-flow`` reward (:class:`larl.reward.FlowReward`: a change toward more
+  room into slower traffic ahead earns −r_exp too);
 - ``keep``: always lane keep (the planner alone, car-following);
 - ``rule``: a gap-acceptance overtaking rule — when the leader in the ego's lane is within
   ``RuleConfig.lookahead`` and slower than the ego, change to the adjacent lane (left first) whose
@@ -286,6 +288,8 @@ REGISTRY: dict[str, DeciderInfo] = {
                                           planner="pull-out"),
     "larl-1hz-room": _slow_info(" room", PPOConfig.gamma, dwell=RewardConfig.min_change_interval, planner="pull-out",
                                 reward="larl-room"),
+    "larl-1hz-flow": _slow_info(" flow", PPOConfig.gamma, dwell=RewardConfig.min_change_interval, planner="pull-out",
+                                reward="larl-flow"),
     "keep": DeciderInfo("Lane keep + MPC", lambda *_: KeepDecider()),
     "rule": DeciderInfo("Rule (gap acceptance) + MPC", lambda *_: RuleDecider()),
     "so-dm": DeciderInfo("SO-DM System", _so_dm, planner="hard"),

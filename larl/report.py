@@ -473,28 +473,55 @@ def paired_table(tracks: pd.DataFrame, sim: str, scenarios: list[str],
     return pd.DataFrame(rows)
 
 
-def variant_paired_table(every_traffic: pd.DataFrame, scenarios: list[str]) -> pd.DataFrame:
-    """Under each traffic variant: every LA-RL method, each training seed apart, against lane keep and
-    the rule decider run under the same variant (the planner-only deciders issue 16's acceptance
-    names), per simulator and scenario, on the same seeds (:func:`paired_table`'s columns)."""
-    baselines, frames = {decider_label(name) for name in VARIANT_BASELINES}, []
-    for traffic, g in every_traffic[every_traffic["traffic"] != DEFAULT_TRAFFIC].groupby("traffic"):
-        planner_only = g[g["method"].isin(baselines)]
-        for seed, learned in g[g["method"].str.startswith("LA-RL")].groupby("training_seed"):
-            for sim in dict.fromkeys(learned["sim"]):
-                rows = paired_table(pd.concat([learned, planner_only]), sim, scenarios, against=baselines)
-                if not rows.empty:
-                    frames.append(rows.assign(**{"Simulator": sim, "Traffic variant": traffic,
-                                                 "Training seed": int(seed)}))
+def seed_paired_frames(g: pd.DataFrame, scenarios: list[str]) -> list[pd.DataFrame]:
+    """Every LA-RL method in ``g``, each training seed apart, against the planner-only deciders in ``g`` (lane keep
+    and the rule decider, on any planner), per simulator and scenario (:func:`paired_table`'s columns, with the
+    simulator and the training seed)."""
+    planner_only = g[g["decider"].isin(VARIANT_BASELINES)]
+    baselines, frames = set(planner_only["method"]), []
+    for seed, learned in g[g["method"].str.startswith("LA-RL")].groupby("training_seed"):
+        for sim in dict.fromkeys(learned["sim"]):
+            rows = paired_table(pd.concat([learned, planner_only]), sim, scenarios, against=baselines)
+            if not rows.empty:
+                frames.append(rows.assign(**{"Simulator": sim, "Training seed": int(seed)}))
+    return frames
+
+
+def _seed_ordered(frames: list[pd.DataFrame], scenarios: list[str], keys: list[str]) -> pd.DataFrame:
+    """``frames`` as one table sorted by ``keys`` (scenarios in protocol order), then A, B and the training seed,
+    with those columns first."""
     if not frames:
         return pd.DataFrame()
     order = {scenario: i for i, scenario in enumerate(scenarios)}
     table = pd.concat(frames, ignore_index=True)
-    table = table.sort_values(["Simulator", "Traffic variant", "Scenario", "A", "B", "Training seed"],
+    table = table.sort_values([*keys, "A", "B", "Training seed"],
                               key=lambda column: column.map(order) if column.name == "Scenario" else column,
                               kind="stable")
-    first = ["Simulator", "Traffic variant", "Scenario", "A", "Training seed", "B"]
+    first = [*keys, "A", "Training seed", "B"]
     return table[first + [c for c in table.columns if c not in first]].reset_index(drop=True)
+
+
+def variant_paired_table(every_traffic: pd.DataFrame, scenarios: list[str]) -> pd.DataFrame:
+    """Under each traffic variant: every LA-RL method, each training seed apart, against lane keep and
+    the rule decider run under the same variant (the planner-only deciders issue 16's acceptance
+    names), per simulator and scenario, on the same seeds (:func:`paired_table`'s columns)."""
+    frames = [frame.assign(**{"Traffic variant": traffic})
+              for traffic, g in every_traffic[every_traffic["traffic"] != DEFAULT_TRAFFIC].groupby("traffic")
+              for frame in seed_paired_frames(g, scenarios)]
+    return _seed_ordered(frames, scenarios, ["Simulator", "Traffic variant", "Scenario"])
+
+
+def seed_paired_table(every_seed: pd.DataFrame, scenarios: list[str]) -> pd.DataFrame:
+    """Default traffic: each LA-RL method run with several training seeds on a scenario, every seed's checkpoint
+    against lane keep and the rule decider on its planner (:func:`readable_pairs`), on the same tracks: the paired
+    figures behind the across-seeds table (the simulators' paired tables hold seed 0's alone)."""
+    several = every_seed.groupby(["sim", "method", "scenario"])["training_seed"].transform("nunique") > 1
+    g = every_seed[several | every_seed["decider"].isin(VARIANT_BASELINES)]
+    frames = []
+    for frame in seed_paired_frames(g, scenarios):
+        pairs = readable_pairs(every_seed[every_seed["sim"] == frame["Simulator"].iloc[0]])
+        frames.append(frame[[frozenset(ab) in pairs for ab in zip(frame["A"], frame["B"], strict=True)]])
+    return _seed_ordered([f for f in frames if not f.empty], scenarios, ["Simulator", "Scenario"])
 
 
 def safety_table(directory: Path = SAFETY_DIR) -> pd.DataFrame:
@@ -546,6 +573,12 @@ def _shared_sections(every_traffic: pd.DataFrame, every_seed: pd.DataFrame, trac
     seeds = seeds_table(every_seed)
     if not seeds.empty:
         lines += write_table("training_seeds", seeds, "Across training seeds (the other tables: seed 0)", out) + [""]
+    seed_pairs = seed_paired_table(every_seed, list(DENSITY_LABELS) + list(SETTING_LABELS))
+    if not seed_pairs.empty:
+        lines += write_table("paired_seeds", seed_pairs, "Paired comparisons per training seed: each configuration "
+                             "trained with several seeds, every seed's checkpoint against lane keep and the rule "
+                             "decider on its planner on the same tracks (exact McNemar test on success, mean progress "
+                             "difference with a 95% bootstrap interval)", out) + [""]
     lines += write_table("paper_comparison", paper_comparison_table(agg),
                          "The paper's reported rows (Tables II-III, quoted) beside larl's reproduced ones", out) + [""]
     cross = cross_sim_table(tracks)

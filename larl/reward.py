@@ -29,6 +29,9 @@ Definitions fixed here where the paper leaves them open (each marked in config.p
   when it heads for a lane with more room ahead than the ego's (:func:`lane_room`); a change toward no more room is
   a needless lateral move and earns −r_exp, as an oscillating one (whose penalties stay), so exploration pays for the
   changes a driver makes to get on and charges the others.
+- the "larl-flow" reward (beyond the paper, :class:`FlowReward`): the room reward, except that a change toward more
+  room into slower traffic ahead (:func:`lane_flow`, the mean speed of the lane's vehicles within perception range)
+  earns −r_exp: a gap now with slower traffic beyond it is no reason to change.
 
 :class:`LARLReward` and :class:`SimpleReward` hold a reward's per-episode state; ``REWARD_CLASSES``
 maps the names ``EnvConfig.reward`` accepts to them.
@@ -110,6 +113,22 @@ def lane_room(state: TrafficState, lane: int, config: RewardConfig) -> float:
 def toward_room(state: TrafficState, config: RewardConfig) -> bool:
     """Whether the ego's target lane has more room ahead (:func:`lane_room`) than the lane it is in."""
     return lane_room(state, state.target_lane, config) > lane_room(state, state.lane_of(state.ego.y), config)
+
+
+def lane_flow(state: TrafficState, lane: int, config: RewardConfig) -> float:
+    """The flow ahead of the ego in ``lane`` [m/s]: the mean speed vx of the vehicles (by occupancy) whose centre is
+    ahead of the ego's by at most ``perception_range``; ``v_max`` when there are none (a free lane)."""
+    ahead = [v.vx for v in state.others if 0.0 < v.x - state.ego.x <= config.perception_range
+             and lane in state.lanes_occupied(v)]
+    return sum(ahead) / len(ahead) if ahead else config.v_max
+
+
+def toward_flow(state: TrafficState, config: RewardConfig) -> bool:
+    """Whether the ego's target lane has more room ahead (:func:`toward_room`) and its traffic ahead
+    (:func:`lane_flow`) is no slower than the ego lane's by more than ``flow_margin``."""
+    ego_lane = state.lane_of(state.ego.y)
+    return toward_room(state, config) and (
+        lane_flow(state, state.target_lane, config) >= lane_flow(state, ego_lane, config) - config.flow_margin)
 
 
 class ExplorationTerm:
@@ -239,6 +258,14 @@ class RoomReward(LARLReward):
         return not t.started_change or toward_room(t.state, self.config)
 
 
+class FlowReward(LARLReward):
+    """The "larl-flow" reward (beyond the paper): :class:`RoomReward`'s, with a change toward more room into slower
+    traffic ahead charged too (:func:`toward_flow`); a change the planner refuses at once costs −2 r_exp here too."""
+
+    def pays(self, t: Transition) -> bool:
+        return not t.started_change or toward_flow(t.state, self.config)
+
+
 class SimpleReward:
     """highway-env's default reward (the "simple reward" ablation)."""
 
@@ -256,4 +283,4 @@ class SimpleReward:
 
 
 # by EnvConfig.reward (config.REWARDS)
-REWARD_CLASSES = {"larl": LARLReward, "simple": SimpleReward, "larl-room": RoomReward}
+REWARD_CLASSES = {"larl": LARLReward, "simple": SimpleReward, "larl-room": RoomReward, "larl-flow": FlowReward}

@@ -100,7 +100,8 @@ def drive(env: LARLEnv, behaviour: Behaviour, start: TrafficState) -> dict[str, 
 
 
 # the rewards made of LARL_COMPONENTS, by name (config.REWARDS) with their titles
-RANKED_REWARDS = {"larl": "LA-RL", "larl-room": "LA-RL room (r_exp only toward more room)"}
+RANKED_REWARDS = {"larl": "LA-RL", "larl-room": "LA-RL room (r_exp only toward more room)",
+                  "larl-flow": "LA-RL flow (r_exp only toward more room, traffic no slower)"}
 
 
 def rank(scenario: str, seeds: list[int], behaviours: list[str], reward: str = "larl") -> pd.DataFrame:

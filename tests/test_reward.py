@@ -11,9 +11,11 @@ from larl.config import REWARDS, RewardConfig, get_scenario
 from larl.reward import (
     REWARD_CLASSES,
     ExplorationTerm,
+    FlowReward,
     LARLReward,
     RoomReward,
     Transition,
+    lane_flow,
     lane_room,
     larl_components,
     larl_reward,
@@ -110,6 +112,33 @@ def test_room_reward_pays_only_a_change_toward_more_room():
     room.reset()
     assert room(Transition(refused, refused, False, True, started_change=True, aborted_change=True))[0][
         "exploration"] == -2 * CFG.r_exp
+
+
+def test_flow_reward_pays_only_a_change_toward_more_room_into_traffic_no_slower():
+    """Lane 0 has room (a leader 40 m ahead) but slow traffic (15 and 17 m/s within 100 m) against the ego lane's
+    20 m/s: the flow reward charges the change the room reward pays; lane 2 has room and traffic at 25 m/s: paid; so
+    is a change into traffic slower by no more than flow_margin; vehicles behind or beyond perception_range don't
+    count."""
+    ego, leader = vehicle(0.0, 1, vx=22.0, vid=0), vehicle(20.0, 1, vx=20.0, vid=1)
+    slow = (vehicle(40.0, 0, vx=15.0, vid=2), vehicle(80.0, 0, vx=17.0, vid=3), vehicle(-10.0, 0, vx=30.0, vid=4))
+    fast = (vehicle(25.0, 2, vx=25.0, vid=5), vehicle(150.0, 2, vx=5.0, vid=6))
+    to_slow, to_fast = (scene(ego, leader, *slow, *fast, target_lane=lane, time=0.2) for lane in (0, 2))
+    assert lane_flow(to_slow, 0, CFG) == pytest.approx(16.0) and lane_flow(to_slow, 2, CFG) == pytest.approx(25.0)
+    assert lane_flow(scene(ego, target_lane=1), 1, CFG) == CFG.v_max  # a free lane
+    assert lane_room(to_slow, 0, CFG) > lane_room(to_slow, 1, CFG)  # room now, slower flow
+    scenario = get_scenario("lane-3-density-1.0")
+
+    def exploration(reward, state):
+        reward.reset()
+        return reward(Transition(state, state, False, True, started_change=True))[0]["exploration"]
+
+    flow, room = FlowReward(CFG, scenario, R_ROI), RoomReward(CFG, scenario, R_ROI)
+    assert exploration(flow, to_fast) == CFG.r_exp and exploration(flow, to_slow) == -CFG.r_exp
+    assert exploration(room, to_slow) == CFG.r_exp
+    within = scene(ego, leader, vehicle(40.0, 2, vx=19.5, vid=2), target_lane=2, time=0.2)  # 19.5 against 20 m/s
+    assert exploration(flow, within) == CFG.r_exp
+    closer = scene(ego, leader, vehicle(10.0, 2, vx=19.5, vid=2), target_lane=2, time=0.2)  # less room
+    assert exploration(flow, closer) == -CFG.r_exp
 
 
 def test_overtake_reward_uses_c_pos_and_c_neg():

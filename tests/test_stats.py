@@ -62,15 +62,21 @@ def test_report_compares_methods_pairwise_over_the_seeds_both_ran():
     assert paired_table(tracks, "highway", ["lane-3-density-3.0"], against={"LA-RL"}).empty  # LA-RL is A
 
 
+def method(name: str, traffic: str, progress: float, seed: int = 0, planner: str = "slack"):
+    """Six successful tracks of ``name`` on lane-3-density-3.0 (highway-env), progress ``progress`` + index [m]."""
+    import pandas as pd
+
+    decider = {"Lane keep": "keep", "Rule (gap": "rule"}.get(name[:9], name)
+    return pd.DataFrame({"sim": "highway", "method": name, "scenario": "lane-3-density-3.0", "index": range(6),
+                         "traffic": traffic, "success": True, "progress": [progress + i for i in range(6)],
+                         "standing_time": 0.0, "training_seed": seed, "decider": decider, "planner": planner,
+                         "checkpoint_sha256": f"{name}{seed}"})
+
+
 def test_under_a_traffic_variant_the_report_pairs_la_rl_with_lane_keep_and_the_rule_decider_of_that_traffic():
     import pandas as pd
 
     from larl.report import variant_paired_table
-
-    def method(name: str, traffic: str, progress: float, seed: int = 0) -> pd.DataFrame:
-        return pd.DataFrame({"sim": "highway", "method": name, "scenario": "lane-3-density-3.0", "index": range(6),
-                             "traffic": traffic, "success": True, "progress": [progress + i for i in range(6)],
-                             "standing_time": 0.0, "training_seed": seed})
 
     tracks = pd.concat([method("LA-RL 1 Hz dwell", "cleared-crashes", 1100.0),
                         method("LA-RL 1 Hz dwell", "cleared-crashes", 1050.0, seed=1),  # same tracks, own row
@@ -85,6 +91,24 @@ def test_under_a_traffic_variant_the_report_pairs_la_rl_with_lane_keep_and_the_r
     assert seed0["Paired tracks"] == 6 and seed0["Δ progress A − B [m] [95% CI]"] == "+100.0 [+100.0, +100.0]"
     assert seed1["Training seed"] == 1 and seed1["Δ progress A − B [m] [95% CI]"] == "+50.0 [+50.0, +50.0]"
     assert variant_paired_table(tracks[tracks["traffic"] == "default"], ["lane-3-density-3.0"]).empty
+
+
+def test_the_report_pairs_every_training_seed_with_the_planner_only_deciders_on_its_planner():
+    import pandas as pd
+
+    from larl.report import seed_paired_table
+
+    tracks = pd.concat([method("LA-RL 1 Hz pull", "default", 1100.0, planner="pull-out"),
+                        method("LA-RL 1 Hz pull", "default", 1030.0, seed=2, planner="pull-out"),
+                        method("LA-RL", "default", 1200.0),  # one training seed: in the simulators' tables only
+                        method("Lane keep + MPC pull-out", "default", 1000.0, planner="pull-out"),
+                        method("Lane keep + MPC", "default", 900.0)])  # another planner: not its baseline
+    seed0, seed2 = seed_paired_table(tracks, ["lane-3-density-3.0"]).to_dict("records")
+    assert (seed0["Simulator"], seed0["Scenario"], seed0["A"], seed0["B"], seed0["Training seed"]) == (
+        "highway", "lane-3-density-3.0", "LA-RL 1 Hz pull", "Lane keep + MPC pull-out", 0)
+    assert seed0["Δ progress A − B [m] [95% CI]"] == "+100.0 [+100.0, +100.0]"
+    assert seed2["Training seed"] == 2 and seed2["Δ progress A − B [m] [95% CI]"] == "+30.0 [+30.0, +30.0]"
+    assert seed_paired_table(tracks[tracks["training_seed"] == 0], ["lane-3-density-3.0"]).empty
 
 
 def test_report_spreads_success_across_training_seeds():

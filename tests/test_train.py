@@ -127,6 +127,7 @@ def test_a_named_method_sets_the_options_that_define_it():
     assert (commit.legal_only, commit.commit_changes, commit.prompt) == (True, True, "informed")
     room = parse_args(["--method", "larl-1hz-room", *FAST])
     assert (room.reward, room.planner, room.dwell) == ("larl-room", "pull-out", RewardConfig.min_change_interval)
+    assert parse_args(["--method", "larl-1hz-flow", *FAST]).reward == "larl-flow"
     kwargs = trainer("ppo-llm").policy_kwargs
     assert kwargs(legal)["legal_only"] and not kwargs(args)["legal_only"]  # saved with the checkpoint
     args.vehicles_count, args.duration = 3, 2
