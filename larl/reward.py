@@ -118,8 +118,7 @@ def toward_room(state: TrafficState, config: RewardConfig) -> bool:
 def lane_flow(state: TrafficState, lane: int, config: RewardConfig) -> float:
     """The flow ahead of the ego in ``lane`` [m/s]: the mean speed vx of the vehicles (by occupancy) whose centre is
     ahead of the ego's by at most ``perception_range``; ``v_max`` when there are none (a free lane)."""
-    ahead = [v.vx for v in state.others if 0.0 < v.x - state.ego.x <= config.perception_range
-             and lane in state.lanes_occupied(v)]
+    ahead = [v.vx for v in state.vehicles_ahead(lane, occupancy=True) if v.x - state.ego.x <= config.perception_range]
     return sum(ahead) / len(ahead) if ahead else config.v_max
 
 

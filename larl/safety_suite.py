@@ -195,8 +195,7 @@ def run_case(env, decider, case: Case) -> dict:
         obs, _, terminated, truncated, info = env.step(action)
         steps.append(step_record(info, 0.0, env.last_timing["solve"]))
         state = env.state
-        ahead = [bumper_gap(state.ego, v) for v in state.others
-                 if v.x > state.ego.x and EGO_LANE in state.lanes_occupied(v)]
+        ahead = [bumper_gap(state.ego, v) for v in state.vehicles_ahead(EGO_LANE, occupancy=True)]
         min_gap = min([min_gap, *ahead])
         if terminated or truncated:
             break

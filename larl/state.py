@@ -116,11 +116,14 @@ class TrafficState:
     def _in_lane(self, vehicle: VehicleState, lane: int, occupancy: bool, horizon: float) -> bool:
         return lane in self.lanes_occupied(vehicle, horizon) if occupancy else self.lane_of(vehicle.y) == lane
 
+    def vehicles_ahead(self, lane: int, occupancy: bool = False, horizon: float = 0.0) -> list[VehicleState]:
+        """The vehicles ahead of the ego (x_i > x_ego) whose centre lies in ``lane`` (with ``occupancy``: whose body
+        overlaps it, see :meth:`lanes_occupied`), in ``others``' order."""
+        return [v for v in self.others if v.x > self.ego.x and self._in_lane(v, lane, occupancy, horizon)]
+
     def leader(self, lane: int, occupancy: bool = False, horizon: float = 0.0) -> VehicleState | None:
-        """Nearest vehicle ahead of the ego (x_i > x_ego) whose centre lies in ``lane`` (with
-        ``occupancy``: whose body overlaps it, see :meth:`lanes_occupied`)."""
-        ahead = [v for v in self.others if v.x > self.ego.x and self._in_lane(v, lane, occupancy, horizon)]
-        return min(ahead, key=lambda v: (v.x, v.id), default=None)
+        """Nearest of :meth:`vehicles_ahead`."""
+        return min(self.vehicles_ahead(lane, occupancy, horizon), key=lambda v: (v.x, v.id), default=None)
 
     def follower(self, lane: int, occupancy: bool = False, horizon: float = 0.0) -> VehicleState | None:
         """Nearest vehicle behind the ego (x_i <= x_ego) whose centre lies in ``lane`` (with
