@@ -44,6 +44,12 @@ def test_every_reward_name_has_a_class():
     assert set(REWARD_CLASSES) == set(REWARDS)
 
 
+def exploration(reward, state) -> float:
+    """R_exploration that ``reward``, reset, pays for a change starting at ``state``."""
+    reward.reset()
+    return reward(Transition(state, state, False, True, started_change=True))[0]["exploration"]
+
+
 def exploration_sum(moves: list[tuple[float, bool, bool]]) -> float:
     """Σ R_exploration over (time [s], started a change, aborted a change) steps of one episode."""
     term = ExplorationTerm(CFG)
@@ -99,11 +105,6 @@ def test_room_reward_pays_only_a_change_toward_more_room():
     assert lane_room(toward_free, 0, CFG) == CFG.perception_range
     assert lane_room(toward_free, 1, CFG) > lane_room(toward_free, 2, CFG)
     scenario = get_scenario("lane-3-density-1.0")
-
-    def exploration(reward, state):
-        reward.reset()
-        return reward(Transition(state, state, False, True, started_change=True))[0]["exploration"]
-
     room, paper = RoomReward(CFG, scenario, R_ROI), LARLReward(CFG, scenario, R_ROI)
     assert exploration(room, toward_free) == exploration(paper, toward_free) == CFG.r_exp
     assert exploration(room, toward_close) == -CFG.r_exp and exploration(paper, toward_close) == CFG.r_exp
@@ -127,11 +128,6 @@ def test_flow_reward_pays_only_a_change_toward_more_room_into_traffic_no_slower(
     assert lane_flow(scene(ego, target_lane=1), 1, CFG) == CFG.v_max  # a free lane
     assert lane_room(to_slow, 0, CFG) > lane_room(to_slow, 1, CFG)  # room now, slower flow
     scenario = get_scenario("lane-3-density-1.0")
-
-    def exploration(reward, state):
-        reward.reset()
-        return reward(Transition(state, state, False, True, started_change=True))[0]["exploration"]
-
     flow, room = FlowReward(CFG, scenario, R_ROI), RoomReward(CFG, scenario, R_ROI)
     assert exploration(flow, to_fast) == CFG.r_exp and exploration(flow, to_slow) == -CFG.r_exp
     assert exploration(room, to_slow) == CFG.r_exp
