@@ -438,6 +438,11 @@ def readable_pairs(tracks: pd.DataFrame) -> set[frozenset[str]]:
     return pairs
 
 
+def only_pairs(table: pd.DataFrame, pairs: set[frozenset[str]]) -> pd.DataFrame:
+    """The rows of a :func:`paired_table` whose methods A and B form one of ``pairs`` (:func:`readable_pairs`)."""
+    return table[[frozenset(ab) in pairs for ab in zip(table["A"], table["B"], strict=True)]]
+
+
 def paired_table(tracks: pd.DataFrame, sim: str, scenarios: list[str],
                  against: set[str] | None = None) -> pd.DataFrame:
     """Every pair of methods on every scenario of ``sim``, over the tracks (seeds) both ran: success
@@ -517,10 +522,8 @@ def seed_paired_table(every_seed: pd.DataFrame, scenarios: list[str]) -> pd.Data
     figures behind the across-seeds table (the simulators' paired tables hold seed 0's alone)."""
     several = every_seed.groupby(["sim", "method", "scenario"])["training_seed"].transform("nunique") > 1
     g = every_seed[several | every_seed["decider"].isin(VARIANT_BASELINES)]
-    frames = []
-    for frame in seed_paired_frames(g, scenarios):
-        pairs = readable_pairs(every_seed[every_seed["sim"] == frame["Simulator"].iloc[0]])
-        frames.append(frame[[frozenset(ab) in pairs for ab in zip(frame["A"], frame["B"], strict=True)]])
+    pairs = {sim: readable_pairs(runs) for sim, runs in every_seed.groupby("sim")}
+    frames = [only_pairs(frame, pairs[frame["Simulator"].iloc[0]]) for frame in seed_paired_frames(g, scenarios)]
     return _seed_ordered([f for f in frames if not f.empty], scenarios, ["Simulator", "Scenario"])
 
 
@@ -656,8 +659,7 @@ def _simulator_sections(sim: str, agg: pd.DataFrame, tracks: pd.DataFrame, out: 
     every_pair = paired_table(tracks, sim, three + hard)
     if not every_pair.empty:
         every_pair.to_csv(out / f"paired_{sim}_all.csv", index=False)
-        pairs = readable_pairs(t)
-        readable = every_pair[[frozenset(ab) in pairs for ab in zip(every_pair["A"], every_pair["B"], strict=True)]]
+        readable = only_pairs(every_pair, readable_pairs(t))
         lines += write_table(f"paired_{sim}", readable,
                              f"Paired comparisons on the same seeds ({sim}): exact McNemar test on success, mean "
                              "progress difference with a 95% bootstrap interval; each method against lane keep and "
