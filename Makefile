@@ -19,7 +19,8 @@ export PIP_RESUME_RETRIES ?= 50
 	train-1hz-dwell-three-lane train-1hz-dwell-challenging eval-larl-1hz-dwell eval-cleared-crashes eval-pull-out \
 	train-1hz-dwell-pull-out-three-lane train-1hz-dwell-pull-out-challenging eval-larl-1hz-dwell-pull-out \
 	train-1hz-room-three-lane train-1hz-room-challenging eval-larl-1hz-room \
-	train-1hz-flow-three-lane train-1hz-flow-challenging eval-larl-1hz-flow
+	train-1hz-flow-three-lane train-1hz-flow-challenging eval-larl-1hz-flow \
+	train-1hz-flow-warm-three-lane train-1hz-flow-warm-challenging eval-larl-1hz-flow-warm
 
 setup:
 	$(PYTHON) -m venv $(VENV)
@@ -139,11 +140,12 @@ train-commit-three-lane train-commit-challenging: train-commit-%:
 # (larl-1hz-dwell: no lateral move within RewardConfig.min_change_interval of the last), and LA-RL 1 Hz dwell pull-out
 # (larl-1hz-dwell-pull-out: LA-RL 1 Hz dwell trained on the pull-out planner), and LA-RL 1 Hz room (larl-1hz-room: LA-RL
 # 1 Hz dwell pull-out trained with the larl-room reward, r_exp only for a change toward more room), and LA-RL 1 Hz flow
-# (larl-1hz-flow: the same with the larl-flow reward, r_exp only toward more room into traffic no slower ahead)
+# (larl-1hz-flow: the same with the larl-flow reward, r_exp only toward more room into traffic no slower ahead), and
+# LA-RL 1 Hz flow warm (larl-1hz-flow-warm: LA-RL 1 Hz flow imitating the rule decider before PPO, larl.warm_start)
 SLOW_TRAININGS = train-1hz-three-lane train-1hz-challenging train-1hz-long-three-lane train-1hz-long-challenging \
 	train-1hz-dwell-three-lane train-1hz-dwell-challenging train-1hz-dwell-pull-out-three-lane \
 	train-1hz-dwell-pull-out-challenging train-1hz-room-three-lane train-1hz-room-challenging \
-	train-1hz-flow-three-lane train-1hz-flow-challenging
+	train-1hz-flow-three-lane train-1hz-flow-challenging train-1hz-flow-warm-three-lane train-1hz-flow-warm-challenging
 $(SLOW_TRAININGS): STEPS = $(shell $(PY) -c "from larl.config import SLOW_DECISION_TIMESTEPS as n; print(n)")
 train-1hz-three-lane train-1hz-challenging: train-1hz-%:
 	$(call train_method,larl-1hz,$*)
@@ -157,6 +159,8 @@ train-1hz-room-three-lane train-1hz-room-challenging: train-1hz-room-%:
 	$(call train_method,larl-1hz-room,$*)
 train-1hz-flow-three-lane train-1hz-flow-challenging: train-1hz-flow-%:
 	$(call train_method,larl-1hz-flow,$*)
+train-1hz-flow-warm-three-lane train-1hz-flow-warm-challenging: train-1hz-flow-warm-%:
+	$(call train_method,larl-1hz-flow-warm,$*)
 # LA-RL 1 Hz 16k (larl-1hz-16k): LA-RL 1 Hz's shipped checkpoint of the same seed (make train-1hz-<protocol>,
 # ship-checkpoints) trained on to SLOW_DOUBLE_BUDGET_TIMESTEPS decisions (with fresh Adam moments)
 DOUBLE_BUDGET_TRAININGS = train-1hz-16k-three-lane train-1hz-16k-challenging
@@ -215,13 +219,15 @@ ship-checkpoints:
 	$(call ship_method,larl-1hz-dwell-pull-out,train-1hz-dwell-pull-out)
 	$(call ship_method,larl-1hz-room,train-1hz-room)
 	$(call ship_method,larl-1hz-flow,train-1hz-flow)
+	$(call ship_method,larl-1hz-flow-warm,train-1hz-flow-warm)
 	$(PY) -m larl.ship runs/challenging__larl-simple-reward__seed0 eval/checkpoints/larl-simple-reward-challenging --replace
 
 # each protocol's shipped checkpoint (LA-RL's, or a named configuration's) on its protocol in both simulators; training seeds 1
 # and 2 in highway-env (eval-larl-seeds: their shipped files, eval/checkpoints/<METHOD>-<protocol>-seed<N>; METHOD=larl,
 # or a named configuration: make eval-larl-seeds METHOD=larl-1hz)
 eval-larl eval-larl-plus eval-larl-legal eval-larl-commit eval-larl-1hz eval-larl-1hz-long eval-larl-1hz-16k \
-	eval-larl-1hz-dwell eval-larl-1hz-dwell-pull-out eval-larl-1hz-room eval-larl-1hz-flow: eval-%:
+	eval-larl-1hz-dwell eval-larl-1hz-dwell-pull-out eval-larl-1hz-room eval-larl-1hz-flow \
+	eval-larl-1hz-flow-warm: eval-%:
 	for s in highway sumo; do for p in $(PROTOCOLS); do $(EVAL) --decider $* --compile --sim $$s --protocol $$p \
 		|| exit 1; done; done
 	$(PY) -m larl.report

@@ -511,19 +511,20 @@ DECISION_REWARDS = ("sum", "last")
 # demonstrator decider on the training mix. The rule decider's overtakes earn the LA-RL reward more than
 # lane keep (+4.7 per episode on 100 seeds, eval/results/reward_ranking_keep_rule.md) and meet the lane-change
 # targets the PPO-only policies miss (Table IV: 2.3 changes per 60-s track, 11 % reversed), but it keeps its
-# lane at 99 % of decisions: a plain fit never changes, so the keep decisions are subsampled (to a tenth: the
-# fit then sees a change at ~6 % of decisions). Measured with these values on the three-lane mix (README):
-# the greedy policy still takes none of the held-out changes (189 changes in 29,419 decisions), so no
-# configuration is trained with it yet.
+# lane at 99 % of 5-Hz decisions (91 % at 1 Hz): a plain fit never changes, so the keep decisions are subsampled
+# to a tenth (at 1 Hz the fit then sees changes at ~half of its decisions; a third of the keeps, 0.3, and the
+# greedy policy again never changes). Measured on the challenging mix at 1 Hz (larl-1hz-flow-warm's
+# demonstrations, 2,855 decisions, 254 changes): the actions fitted alone first (larl.warm_start._fit_epochs),
+# 20 epochs at 1e-3 take 80 / 72 % of the training changes left / right and 55 / 20 % of the held-out ones, keep
+# 84 % held out; 8 epochs at 3e-4 (the first setting, on the three-lane mix) took none.
 @dataclass(frozen=True)
 class WarmStartConfig:
-    episodes: int = 100  # demonstration episodes (~6-7 s each on the three-lane mix here: ~11 min)
+    episodes: int = 100  # demonstration episodes (~4 s each on the challenging mix at 1 Hz here: ~7 min)
     seed_offset: int = 1_000_000  # episode i is seeded seed + seed_offset + i: apart from the protocols' seeds
     keep_fraction: float = 0.1  # share of the demonstrator's lane-keep decisions kept (changes: all)
-    epochs: int = 8  # passes over the kept decisions (~3,100 on the three-lane mix)
+    epochs: int = 20  # passes over the kept decisions, of the actions' fit and then of the returns' (~1 s each)
     batch_size: int = PPOConfig.batch_size
-    learning_rate: float = 3e-4  # Adam step size, below PPO's 5e-4: the fit sees each decision eight times
-    value_coef: float = PPOConfig.vf_coef  # weight of the value head's fit to the discounted returns
+    learning_rate: float = 1e-3  # Adam step size of both fits
 
 
 # [choice] how ``--compile`` holds the frozen layers' weights: int8 (larl.policy.int8), the fastest

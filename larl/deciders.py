@@ -30,6 +30,8 @@ and the checkpoint checks use):
   R_exploration pays +r_exp only for a change toward a lane with more room ahead, −r_exp for another);
 - ``larl-1hz-flow``: the same with the ``larl-flow`` reward (:class:`larl.reward.FlowReward`: a change toward more
   room into slower traffic ahead earns −r_exp too);
+- ``larl-1hz-flow-warm``: LA-RL 1 Hz flow whose policy imitates the rule decider before PPO (``warm_start``,
+  :mod:`larl.warm_start`; at 1-Hz decisions the rule's changes are five times as dense as at 5 Hz);
 - ``keep``: always lane keep (the planner alone, car-following);
 - ``rule``: a gap-acceptance overtaking rule — when the leader in the ego's lane is within
   ``RuleConfig.lookahead`` and slower than the ego, change to the adjacent lane (left first) whose
@@ -252,10 +254,11 @@ SLOW_POLICY = {**LEGAL_POLICY, "commit_changes": True, "decision_period": SLOW_D
 
 
 def _slow_info(name: str, gamma: float, timesteps: int | None = None, dwell: float = 0.0,
-               planner: str = "slack", reward: str = "") -> DeciderInfo:
+               planner: str = "slack", reward: str = "", warm_start: str = "") -> DeciderInfo:
     """A 1-Hz configuration (``SLOW_POLICY``) named ``LA-RL 1 Hz<name>``, trained with discount ``gamma`` and,
     where given, for ``timesteps`` decisions (a part of its definition then), with a ``dwell`` [s], on a
-    planner variant other than the paper's (trained and evaluated on it) and with a ``reward`` other than LA-RL's."""
+    planner variant other than the paper's (trained and evaluated on it), with a ``reward`` other than LA-RL's
+    and imitating a ``warm_start`` decider before PPO."""
     budget = {} if timesteps is None else {"timesteps": timesteps}
     own_planner = {} if planner == "slack" else {"planner": planner}
     own_reward = {"reward": reward} if reward else {}
@@ -263,9 +266,11 @@ def _slow_info(name: str, gamma: float, timesteps: int | None = None, dwell: flo
         f", {timesteps:,} decisions" if budget else "") + (f", no move within {dwell:g} s of the last" if dwell else "")
     label += f", the {planner} planner" if own_planner else ""
     label += f", the {reward} reward" if own_reward else ""
+    label += f", imitating the {warm_start} decider before PPO" if warm_start else ""
     return DeciderInfo(f"LA-RL 1 Hz{name} ({label})", _policy, checkpoint=True, llm=True, planner=planner,
                        algo="ppo-llm", trainer=_llm_trainer,
-                       training={**SLOW_POLICY, "gamma": gamma, "dwell": dwell, **budget, **own_planner, **own_reward})
+                       training={**SLOW_POLICY, "gamma": gamma, "dwell": dwell, **budget, **own_planner, **own_reward,
+                                 "warm_start": warm_start})
 
 
 REGISTRY: dict[str, DeciderInfo] = {
@@ -290,6 +295,8 @@ REGISTRY: dict[str, DeciderInfo] = {
                                 reward="larl-room"),
     "larl-1hz-flow": _slow_info(" flow", PPOConfig.gamma, dwell=RewardConfig.min_change_interval, planner="pull-out",
                                 reward="larl-flow"),
+    "larl-1hz-flow-warm": _slow_info(" flow warm", PPOConfig.gamma, dwell=RewardConfig.min_change_interval,
+                                     planner="pull-out", reward="larl-flow", warm_start="rule"),
     "keep": DeciderInfo("Lane keep + MPC", lambda *_: KeepDecider()),
     "rule": DeciderInfo("Rule (gap acceptance) + MPC", lambda *_: RuleDecider()),
     "so-dm": DeciderInfo("SO-DM System", _so_dm, planner="hard"),

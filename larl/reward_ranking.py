@@ -134,6 +134,11 @@ def against_keep(episodes: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def rounded(table: pd.DataFrame, digits: int = 3) -> pd.DataFrame:
+    """``table`` rounded to ``digits``; a sum that rounds to zero is 0.0, not −0.0 (adding +0.0 clears the sign)."""
+    return table.round(digits) + 0.0
+
+
 def default_out(behaviours: list[str], reward: str = "larl") -> Path:
     """``eval/results/reward_ranking.md`` for every behaviour, ``reward_ranking_<b1>_<b2>….md`` for a subset, with
     ``_<reward>`` before ``.md`` for a reward other than LA-RL's."""
@@ -170,7 +175,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
             f"highway-env, seeds {seeds[0]}..{seeds[-1]}",
             "", f"Produced by `{command}`. Means over the same {len(seeds)} seeds; components are sums per episode "
             "before δ_scal; the return is the sum of the scaled rewards R.", "",
-            *markdown_table(table.round(3).reset_index()), ""]
+            *markdown_table(rounded(table).reset_index()), ""]
     if "keep" in behaviours and len(behaviours) > 1 and len(seeds) > 1:
         text += ["Paired against lane keep on the same seeds (mean difference, 95 % bootstrap interval):", "",
                  *markdown_table(against_keep(episodes)), ""]

@@ -1,4 +1,4 @@
-"""Warm start (beyond the paper, an option no named configuration uses yet): before PPO, the LLM actor-critic
+"""Warm start (beyond the paper; the ``larl-1hz-flow-warm`` configuration's): before PPO, the LLM actor-critic
 imitates a demonstrator decider.
 
 ``python -m larl.train --warm-start rule`` runs :func:`warm_start` on the fresh model before its first
@@ -7,14 +7,14 @@ rollout (a resumed run has it in its checkpoint):
 1. :func:`demonstrations`: the demonstrator drives ``WarmStartConfig.episodes`` episodes of the training
    mix (seeds apart from the protocols'), recording each decision's observation, action and the
    discounted return of the run's reward (γ of the run) from there on;
-2. :func:`fit`: θ_train, θ_P and θ_V — what PPO trains — fitted by Adam to the demonstrator's actions
-   (cross-entropy) and to the returns (squared error, weighted ``value_coef``), over all its lane changes
-   and a ``keep_fraction`` of its lane-keep decisions (it keeps at ~99 % of decisions: a plain fit never
-   changes); the last tenth of the episodes is held out to measure how well the fit generalises;
+2. :func:`fit`: what PPO trains, fitted by Adam: θ_train and θ_P to the demonstrator's actions (cross-entropy),
+   then θ_V to the returns (squared error), over all its lane changes and a ``keep_fraction`` of its lane-keep
+   decisions (it keeps at ~99 % of its 5-Hz decisions: a plain fit never changes); the last tenth of the
+   episodes is held out to measure how well the fit generalises;
 3. ``warm_start.json`` in the run directory: the demonstrations' counts, the losses per epoch and the
    greedy policy's agreement with the demonstrator (train and held out, per action).
 
-With ``WarmStartConfig``'s values the fit does not yet learn when the rule changes lanes (README, Results).
+What the fit reaches with ``WarmStartConfig``'s values: its comment in ``larl/config.py``, and the README (Results).
 """
 
 from __future__ import annotations
@@ -57,11 +57,18 @@ def discounted_returns(rewards: list[float], gamma: float) -> np.ndarray:
     return out
 
 
+# what a demonstration file depends on: the training arguments that shape the demonstrator's episodes, its
+# observations (the prompt) and the returns, and the WarmStartConfig fields that choose the episodes (the fit's
+# own settings may change and the same file serve)
+DRIVEN_BY = ("warm_start", "scenario", "sim", "reward", "planner", "variant", "gamma", "seed", "vehicles_count",
+             "duration", "prompt", "legal_only", "commit_changes", "decision_period", "dwell", "decision_reward")
+EPISODES_FROM = ("episodes", "seed_offset")
+
+
 def _request(args: TrainArgs, config: WarmStartConfig) -> str:
-    """What a demonstration file was driven with: demonstrator, mix, simulator, reward, γ, seed and config."""
-    fields = ("warm_start", "scenario", "sim", "reward", "planner", "variant", "gamma", "seed", "vehicles_count",
-              "duration")
-    return json.dumps({**{name: getattr(args, name) for name in fields}, **asdict(config)}, sort_keys=True)
+    """What a demonstration file was driven with (``DRIVEN_BY``, ``EPISODES_FROM``), as a string."""
+    return json.dumps({**{name: getattr(args, name) for name in DRIVEN_BY},
+                       **{name: getattr(config, name) for name in EPISODES_FROM}}, sort_keys=True)
 
 
 def _stored(path: Path, request: str) -> Demonstrations | None:
@@ -146,34 +153,61 @@ def fit(policy, demos: Demonstrations, config: WarmStartConfig, seed: int) -> di
         extractor.max_cached = max_cached
 
 
+def _value_parameters(policy) -> list[torch.nn.Parameter]:
+    """θ_V: the critic's own MLP and output layer (the trainable backbone layer is the actor's and the critic's)."""
+    return [*policy.mlp_extractor.value_net.parameters(), *policy.value_net.parameters()]
+
+
 def _fit_epochs(policy, demos: Demonstrations, split: tuple[np.ndarray, np.ndarray], config: WarmStartConfig,
                 rng: np.random.Generator) -> dict:
-    """:func:`fit`'s Adam epochs over the ``split`` (train, held-out indices) and the agreement it reaches."""
+    """:func:`fit`'s Adam epochs over the ``split`` (train, held-out indices) and the agreement it reaches: first
+    θ_train and θ_P on the actions (cross-entropy), then θ_V alone on the returns (squared error). One joint loss
+    does not learn the actions: the returns' squared error (~5 per decision, and its gradient, larger still) fills
+    the clipped gradient norm (``max_grad_norm``), so the actions' share of each step is a sliver (README)."""
     train, test = split
     observations = torch.as_tensor(demos.observations)
     actions, returns = torch.as_tensor(demos.actions), torch.as_tensor(demos.returns, dtype=torch.float32)
-    parameters = policy.trainable_parameters()
-    optimizer = torch.optim.Adam(parameters, lr=config.learning_rate)
+    value_parameters = _value_parameters(policy)
+    value_ids = {id(parameter) for parameter in value_parameters}
+    action_parameters = [q for q in policy.trainable_parameters() if id(q) not in value_ids]
+
+    def action_loss(batch):
+        return F.cross_entropy(_heads(policy, observations[batch])[0], actions[batch])
+
+    def value_loss(batch):
+        with torch.no_grad():  # θ_train is the actor's now: the critic reads its features, as they are
+            features = policy.extract_features(observations[batch], policy.features_extractor)
+        values = policy.value_net(policy.mlp_extractor.forward_critic(features)).flatten()
+        return F.mse_loss(values, returns[batch])
+
     policy.set_training_mode(True)
-    losses = []
-    for _ in tqdm(range(config.epochs), desc="imitation", unit="epoch"):
-        order, total = rng.permutation(train), {"action": 0.0, "value": 0.0}
-        for start in range(0, len(order), config.batch_size):
-            batch = order[start:start + config.batch_size]
-            logits, values = _heads(policy, observations[batch])
-            action_loss = F.cross_entropy(logits, actions[batch])
-            value_loss = F.mse_loss(values, returns[batch])
-            optimizer.zero_grad()
-            (action_loss + config.value_coef * value_loss).backward()
-            torch.nn.utils.clip_grad_norm_(parameters, PPOConfig.max_grad_norm)
-            optimizer.step()
-            total["action"] += action_loss.item() * len(batch)
-            total["value"] += value_loss.item() * len(batch)
-        losses.append({name: value / max(len(order), 1) for name, value in total.items()})
+    losses = [{"action": a, "value": v} for a, v in zip(
+        _adam_epochs(action_parameters, action_loss, train, config, rng, "imitation (actions)"),
+        _adam_epochs(value_parameters, value_loss, train, config, rng, "imitation (returns)"), strict=True)]
     policy.set_training_mode(False)
     return {"losses_per_epoch": losses,
             "agreement_train": agreement(policy, demos.observations[train], demos.actions[train], config.batch_size),
             "agreement_held_out": agreement(policy, demos.observations[test], demos.actions[test], config.batch_size)}
+
+
+def _adam_epochs(parameters: list[torch.nn.Parameter], loss_of, train: np.ndarray, config: WarmStartConfig,
+                 rng: np.random.Generator, desc: str) -> list[float]:
+    """``config.epochs`` Adam passes over ``train`` in minibatches, minimising ``loss_of(batch)`` in ``parameters``
+    (gradient norm clipped as PPO clips it); the mean loss of each epoch."""
+    optimizer = torch.optim.Adam(parameters, lr=config.learning_rate)
+    means = []
+    for _ in tqdm(range(config.epochs), desc=desc, unit="epoch"):
+        order, total = rng.permutation(train), 0.0
+        for start in range(0, len(order), config.batch_size):
+            batch = order[start:start + config.batch_size]
+            loss = loss_of(batch)
+            optimizer.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(parameters, PPOConfig.max_grad_norm)
+            optimizer.step()
+            total += loss.item() * len(batch)
+        means.append(total / max(len(order), 1))
+    return means
 
 
 def warm_start(policy, args: TrainArgs, out: Path, config: WarmStartConfig | None = None) -> dict:

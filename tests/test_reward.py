@@ -243,3 +243,12 @@ def test_a_subset_of_behaviours_gets_its_own_ranking_file():
     assert default_out(list(BEHAVIOURS)).name == "reward_ranking.md"
     assert default_out(["keep", "rule"]).name == "reward_ranking_keep_rule.md"
     assert default_out(list(BEHAVIOURS), "larl-room").name == "reward_ranking_larl-room.md"
+
+
+def test_a_ranking_writes_a_sum_that_rounds_to_zero_without_a_sign():
+    import pandas as pd
+
+    from larl.reward_ranking import rounded
+
+    table = rounded(pd.DataFrame({"exploration": [-0.0001, -0.04, 0.0]}, index=["change-once", "rule", "keep"]))
+    assert [f"{v}" for v in table["exploration"]] == ["0.0", "-0.04", "0.0"]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -106,6 +108,8 @@ def test_training_runs_on_sumo_with_parallel_processes(tmp_path):
     (["--method", "larl-plus", "--prompt", "informed"], "--prompt informed contradicts --method larl-plus"),
     (["--method", "larl-plus", "--legal-only"], "--legal-only True contradicts --method larl-plus"),
     (["--method", "larl-1hz-room", "--reward", "larl"], "--reward larl contradicts --method larl-1hz-room"),
+    (["--method", "larl-1hz-flow-warm", "--warm-start", "keep"],
+     "--warm-start keep contradicts --method larl-1hz-flow-warm"),
     (["--commit-changes"], "--commit-changes masks the abort of a change: it needs --legal-only"),
     (["--resume"], "--resume needs --out"),
     (["--resume", "--out", "no-such-run"], "no checkpoint at no-such-run/checkpoints/last.pt"),
@@ -128,6 +132,9 @@ def test_a_named_method_sets_the_options_that_define_it():
     room = parse_args(["--method", "larl-1hz-room", *FAST])
     assert (room.reward, room.planner, room.dwell) == ("larl-room", "pull-out", RewardConfig.min_change_interval)
     assert parse_args(["--method", "larl-1hz-flow", *FAST]).reward == "larl-flow"
+    warm = parse_args(["--method", "larl-1hz-flow-warm", *FAST])
+    assert (warm.warm_start, warm.reward, parse_args(["--method", "larl-1hz-flow", *FAST]).warm_start) == (
+        "rule", "larl-flow", "")
     kwargs = trainer("ppo-llm").policy_kwargs
     assert kwargs(legal)["legal_only"] and not kwargs(args)["legal_only"]  # saved with the checkpoint
     args.vehicles_count, args.duration = 3, 2
@@ -168,6 +175,8 @@ def test_a_warm_start_imitates_the_demonstrator_and_fits_the_value_head(tmp_path
     np.savez(tmp_path / "demonstrations.npz", **{**marked, "returns": np.full(100, 7.0)})
     path = tmp_path / "demonstrations.npz"
     assert (load_demonstrations(args, config, path).returns == 7.0).all()  # the same request: read, not driven
+    refit = dataclasses.replace(config, epochs=5, learning_rate=1e-4, keep_fraction=0.5)
+    assert (load_demonstrations(args, refit, path).returns == 7.0).all()  # the fit's own settings: the same file
     args.gamma = 0.5  # another discount: the file is not this request's, so it is driven again and replaced
     assert not (load_demonstrations(args, config, path).returns == 7.0).any()
     assert '"gamma": 0.5' in str(np.load(path)["request"])
