@@ -511,12 +511,15 @@ DECISION_REWARDS = ("sum", "last")
 # demonstrator decider on the training mix. The rule decider's overtakes earn the LA-RL reward more than
 # lane keep (+4.7 per episode on 100 seeds, eval/results/reward_ranking_keep_rule.md) and meet the lane-change
 # targets the PPO-only policies miss (Table IV: 2.3 changes per 60-s track, 11 % reversed), but it keeps its
-# lane at 99 % of 5-Hz decisions (91 % at 1 Hz): a plain fit never changes, so the keep decisions are subsampled
-# to a tenth (at 1 Hz the fit then sees changes at ~half of its decisions; a third of the keeps, 0.3, and the
-# greedy policy again never changes). Measured on the challenging mix at 1 Hz (larl-1hz-flow-warm's
-# demonstrations, 2,855 decisions, 254 changes): the actions fitted alone first (larl.warm_start._fit_epochs),
-# 20 epochs at 1e-3 take 80 / 72 % of the training changes left / right and 55 / 20 % of the held-out ones, keep
-# 84 % held out; 8 epochs at 3e-4 (the first setting, on the three-lane mix) took none.
+# lane at 99 % of 5-Hz decisions (91 % on the challenging mix at 1 Hz, 96 % on the three-lane one): a plain fit
+# never changes, so the keep decisions are subsampled to a tenth (at 1 Hz the fit then sees changes at a third to
+# a half of its decisions; a third of the keeps, 0.3, and the greedy policy again never changes). Measured with
+# these values, the actions fitted alone first (larl.warm_start._fit_epochs), on larl-1hz-flow-warm's shipped fits
+# (their warm_start.json): on the challenging mix (~2,855 decisions, ~255 changes) seeds 0 / 1 / 2 take 64 / 45 /
+# 91 % of the held-out left changes, keep 54 / 71 / 68 %, and no right change, held out or trained on; on the
+# three-lane mix (5,884 decisions, 248 changes) the action loss sits at the labels' entropy for half the epochs
+# and the fit takes 13 % of the held-out left changes, none of the right; 8 epochs at 3e-4 (the first setting,
+# on the three-lane mix at 5 Hz) took none.
 @dataclass(frozen=True)
 class WarmStartConfig:
     episodes: int = 100  # demonstration episodes (~4 s each on the challenging mix at 1 Hz here: ~7 min)

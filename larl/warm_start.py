@@ -119,10 +119,10 @@ def demonstrations(args: TrainArgs, config: WarmStartConfig, path: Path | None =
     return demos
 
 
-def _heads(policy, observations: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """(action logits (B, 3), values (B,)) of the SB3 actor-critic for a batch of observations."""
-    latent_pi, latent_vf = policy.mlp_extractor(policy.extract_features(observations, policy.features_extractor))
-    return policy.action_net(latent_pi), policy.value_net(latent_vf).flatten()
+def _logits(policy, observations: torch.Tensor) -> torch.Tensor:
+    """Action logits (B, 3) of the SB3 actor-critic for a batch of observations (the critic's head is not run)."""
+    features = policy.extract_features(observations, policy.features_extractor)
+    return policy.action_net(policy.mlp_extractor.forward_actor(features))
 
 
 def agreement(policy, observations: np.ndarray, actions: np.ndarray, batch_size: int) -> dict[str, float]:
@@ -130,7 +130,7 @@ def agreement(policy, observations: np.ndarray, actions: np.ndarray, batch_size:
     chosen = []
     with torch.no_grad():
         for start in range(0, len(observations), batch_size):
-            logits, _ = _heads(policy, torch.as_tensor(observations[start:start + batch_size]))
+            logits = _logits(policy, torch.as_tensor(observations[start:start + batch_size]))
             chosen.append(logits.argmax(dim=1).numpy())
     chosen = np.concatenate(chosen) if chosen else np.zeros(0, dtype=int)
     return {name: float(np.mean(chosen[actions == a] == a)) if np.any(actions == a) else float("nan")
@@ -172,7 +172,7 @@ def _fit_epochs(policy, demos: Demonstrations, split: tuple[np.ndarray, np.ndarr
     action_parameters = [q for q in policy.trainable_parameters() if id(q) not in value_ids]
 
     def action_loss(batch):
-        return F.cross_entropy(_heads(policy, observations[batch])[0], actions[batch])
+        return F.cross_entropy(_logits(policy, observations[batch]), actions[batch])
 
     def value_loss(batch):
         with torch.no_grad():  # θ_train is the actor's now: the critic reads its features, as they are
